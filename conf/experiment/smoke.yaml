@@ -1,0 +1,12 @@
+# @package _global_
+# A tiny run that finishes in seconds (tests, CI, checking an install).
+experiment: smoke
+total_timesteps: 2000
+train:
+  n_env: 4
+  train_freq: 4
+  eval_freq: 8
+  eval_num_epi: 4
+  checkpoint_every: 5
+logger:
+  wandb_mode: disabled

@@ -1,0 +1,2 @@
+# @package logger
+wandb_mode: disabled

@@ -1,0 +1,15 @@
+"""Learners of macmarl. One actor-critic learner; algorithms differ by configuration.
+
+Extension points (keys are what ``algo.critic`` / ``algo.loss`` / ``algo.return_target``
+name in the config):
+
+* :data:`CRITICS`: ``name -> builder(cfg, n_agents, obs_dim, max_len) -> critic module``
+  (interface of :mod:`macmarl.networks.critic`);
+* :data:`RETURN_TARGETS`: ``name -> fn(batch, values, cfg, gamma) -> (advantages, targets)``;
+* :data:`LOSSES`: ``name -> fn(logp, logp_old, adv, valid, cfg) -> (loss, diagnostics)``.
+"""
+
+from macmarl.algorithms.components import CRITICS, LOSSES, RETURN_TARGETS
+from macmarl.algorithms.learner import ActorCriticLearner
+
+__all__ = ["CRITICS", "LOSSES", "RETURN_TARGETS", "ActorCriticLearner"]

@@ -1,0 +1,282 @@
+"""The one rollout buffer of macmarl: per-micro-step recording and the decision-point views.
+
+:class:`RolloutBuffer` records ``B`` env copies stepped together (observations, per-agent
+ready flags, sent actions, team rewards, action masks) into per-copy slots and closes an
+:class:`Episode` whenever a copy's episode ends. :func:`build_batch` turns a list of
+episodes into the padded tensors every learner reads (:class:`Batch`):
+
+* the *decision points* ``l_0 = 0 < l_1 < ... < l_K`` of each episode (steps where any agent
+  is ready; the step after the last micro-step counts when some agent finished there), with
+  every agent's held observation, its start flag and the 1-based time ``l + 1`` at each point.
+  This is also the *padded view* (each agent's held observation at every joint decision
+  point) that padding-based critics read;
+* the ``K`` complete joint segments: discounted team reward ``R_k`` and length ``tau_k``;
+  a trailing partial segment (episode ended while every agent was busy) is dropped;
+* each agent's completed macro-actions (its own squeezed sequence): observation, action,
+  start time, joint segment index of the start, own discounted reward and duration;
+  an agent's unfinished last macro-action is dropped.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+
+@dataclass
+class Episode:
+    """One finished episode of ``T`` micro-steps (index ``T`` holds the state after the last step)."""
+
+    obs: np.ndarray  # [T+1, N, D] held observation before each step (T: after the last step)
+    ready: np.ndarray  # [T+1, N] bool start flags s_t (T: macro-actions that ended at the last step)
+    actions: np.ndarray  # [T, N] int64 action sent (-1 for busy agents)
+    reward: np.ndarray  # [T] float64 team reward
+    terminated: bool
+    truncated: bool
+    action_mask: np.ndarray | None = None  # [T+1, N, A] int8, None when every action is always available
+
+    @property
+    def length(self) -> int:
+        return int(self.reward.shape[0])
+
+    @property
+    def ret(self) -> float:
+        return float(self.reward.sum())
+
+
+class RolloutBuffer:
+    """Records ``num_envs`` env copies step by step and collects their finished episodes."""
+
+    def __init__(self, num_envs: int, n_agents: int, obs_dim: int, max_len: int, n_actions: int | None = None):
+        if num_envs < 1 or n_agents < 1 or obs_dim < 1 or max_len < 1:
+            raise ValueError(
+                f"RolloutBuffer needs positive sizes, got num_envs={num_envs}, n_agents={n_agents}, "
+                f"obs_dim={obs_dim}, max_len={max_len}"
+            )
+        B, N, L = num_envs, n_agents, max_len
+        self.num_envs, self.n_agents, self.obs_dim, self.max_len = B, N, obs_dim, L
+        self._obs = np.zeros((B, L + 1, N, obs_dim), dtype=np.float32)
+        self._ready = np.zeros((B, L + 1, N), dtype=bool)
+        self._actions = np.full((B, L, N), -1, dtype=np.int64)
+        self._reward = np.zeros((B, L), dtype=np.float64)
+        self._mask = None if n_actions is None else np.ones((B, L + 1, N, n_actions), dtype=np.int8)
+        self._t = np.zeros(B, dtype=np.int64)
+        self._rows = np.arange(B)
+        self.completed: list[Episode] = []
+
+    # ------------------------------------------------------------------ recording
+    def start(self, obs: np.ndarray, ready: np.ndarray, env_ids: np.ndarray | None = None,
+              action_mask: np.ndarray | None = None) -> None:
+        """Begin new episodes in ``env_ids`` (all copies by default), discarding what they held."""
+        idx = self._rows if env_ids is None else np.asarray(env_ids, dtype=np.int64)
+        self._t[idx] = 0
+        self._obs[idx, 0] = obs[idx]
+        self._ready[idx, 0] = ready[idx]
+        if self._mask is not None and action_mask is not None:
+            self._mask[idx, 0] = action_mask[idx]
+
+    def add(self, actions: np.ndarray, reward: np.ndarray, final_obs: np.ndarray, final_ready: np.ndarray,
+            terminated: np.ndarray, truncated: np.ndarray, next_obs: np.ndarray, next_ready: np.ndarray,
+            action_mask: np.ndarray | None = None) -> np.ndarray:
+        """Record one micro-step of every copy; returns the ids of copies whose episode ended.
+
+        ``final_*`` describe the state after the step (before any auto-reset), ``next_*`` the
+        state the next step starts from (the new episode's first one for ended copies).
+        """
+        rows, t = self._rows, self._t
+        if np.any(t >= self.max_len):
+            raise RuntimeError(f"an episode ran past max_len={self.max_len} micro-steps without ending")
+        self._actions[rows, t] = actions
+        self._reward[rows, t] = reward
+        t1 = t + 1
+        self._obs[rows, t1] = final_obs
+        self._ready[rows, t1] = final_ready
+        if self._mask is not None and action_mask is not None:
+            self._mask[rows, t1] = action_mask
+        self._t = t1
+        done = np.flatnonzero(np.asarray(terminated) | np.asarray(truncated))
+        for b in done:
+            T = int(t1[b])
+            self.completed.append(Episode(
+                obs=self._obs[b, : T + 1].copy(),
+                ready=self._ready[b, : T + 1].copy(),
+                actions=self._actions[b, :T].copy(),
+                reward=self._reward[b, :T].copy(),
+                terminated=bool(terminated[b]),
+                truncated=bool(truncated[b]),
+                action_mask=None if self._mask is None else self._mask[b, : T + 1].copy(),
+            ))
+        if done.size:
+            self.start(next_obs, next_ready, done, action_mask)
+        return done
+
+    def pop_completed(self) -> list[Episode]:
+        out, self.completed = self.completed, []
+        return out
+
+    def state_dict(self) -> dict:
+        return {k: v.copy() for k, v in (("obs", self._obs), ("ready", self._ready), ("actions", self._actions),
+                                         ("reward", self._reward), ("t", self._t))} | {
+            "mask": None if self._mask is None else self._mask.copy(), "completed": list(self.completed)}
+
+    def load_state_dict(self, state: dict) -> None:
+        self._obs, self._ready, self._actions = state["obs"].copy(), state["ready"].copy(), state["actions"].copy()
+        self._reward, self._t = state["reward"].copy(), state["t"].copy()
+        self._mask = None if state["mask"] is None else state["mask"].copy()
+        self.completed = list(state["completed"])
+
+
+# ---------------------------------------------------------------------- decision-point views
+@dataclass
+class Batch:
+    """Padded tensors of ``E`` episodes. ``P = K_max + 1`` points, ``M`` = longest own sequence."""
+
+    # decision points l_0..l_K (and padded view): [E, P, ...]
+    point_obs: torch.Tensor  # [E, P, N, D] every agent's held observation at l_k
+    point_start: torch.Tensor  # [E, P, N] bool, agent has a new macro-observation at l_k
+    point_time: torch.Tensor  # [E, P] int64, l_k + 1 (0 on padding)
+    point_valid: torch.Tensor  # [E, P] bool, k <= K_e
+    # complete joint segments: [E, K]
+    seg_reward: torch.Tensor  # [E, K] float64 R_k
+    seg_len: torch.Tensor  # [E, K] int64 tau_k
+    seg_valid: torch.Tensor  # [E, K] bool
+    seg_start_step: torch.Tensor  # [E, K] int64 l_k
+    terminated: torch.Tensor  # [E] bool: terminated at its last joint done step (else bootstrap)
+    # per-agent completed macro-actions: [N, E, M]
+    agent_obs: torch.Tensor  # [N, E, M, D]
+    agent_action: torch.Tensor  # [N, E, M] int64 (0 on padding)
+    agent_time: torch.Tensor  # [N, E, M] int64 start step + 1 (0 on padding)
+    agent_seg: torch.Tensor  # [N, E, M] int64 joint segment index k of the start
+    agent_end_seg: torch.Tensor  # [N, E, M] int64 joint segment in which the macro-action ends
+    agent_end_step: torch.Tensor  # [N, E, M] int64 micro-step at which it ended
+    agent_reward: torch.Tensor  # [N, E, M] float64 own discounted reward over the macro-action
+    agent_len: torch.Tensor  # [N, E, M] int64 its duration in micro-steps
+    agent_valid: torch.Tensor  # [N, E, M] bool
+    agent_mask: torch.Tensor | None  # [N, E, M, A] bool available actions at the start, or None
+    n_dropped: int  # episodes without a single complete joint segment (not trainable)
+
+    @property
+    def num_episodes(self) -> int:
+        return int(self.seg_reward.shape[0])
+
+
+@dataclass
+class _EpisodeView:
+    points: np.ndarray
+    seg_reward: np.ndarray
+    seg_len: np.ndarray
+    terminated: bool
+    agent_starts: list[np.ndarray]
+    agent_ends: list[np.ndarray]
+
+
+def _discounted_group_sums(reward: np.ndarray, starts: np.ndarray, upto: int, gamma: float) -> np.ndarray:
+    """For consecutive groups beginning at ``starts`` (covering steps starts[0]..upto-1), sum gamma^(u-start) r_u."""
+    steps = np.arange(upto)
+    group = np.searchsorted(starts, steps, side="right") - 1
+    weights = gamma ** (steps - starts[group])
+    return np.bincount(group, weights=reward[:upto] * weights, minlength=starts.size)
+
+
+def _episode_view(ep: Episode, gamma: float) -> _EpisodeView:
+    T = ep.length
+    any_ready = ep.ready.any(axis=1)
+    any_ready[0] = True
+    points = np.flatnonzero(any_ready)
+    K = points.size - 1
+    seg_len = np.diff(points)
+    seg_reward = _discounted_group_sums(ep.reward, points[:-1], points[-1], gamma) if K > 0 else np.zeros(0)
+    # Termination inside a trailing partial segment is treated as non-terminal (spec 4.1).
+    terminated = bool(ep.terminated and any_ready[T])
+    starts, ends = [], []
+    for i in range(ep.ready.shape[1]):
+        own = np.flatnonzero(ep.ready[:, i])  # includes T when the last macro-action finished there
+        # Every own start followed by another own flag (at the latest T) is complete; the
+        # last flag is either T (the end marker) or an unfinished start: dropped either way.
+        starts.append(own[:-1])
+        ends.append(own[1:] - 1)
+    return _EpisodeView(points, seg_reward, seg_len, terminated, starts, ends)
+
+
+def build_batch(episodes: list[Episode], gamma: float, device: str | torch.device = "cpu") -> Batch:
+    """Squeeze finished episodes into the padded decision-point tensors (see the module docstring)."""
+    if not episodes:
+        raise ValueError("build_batch needs at least one episode")
+    views = [_episode_view(ep, gamma) for ep in episodes]
+    keep = [j for j, v in enumerate(views) if v.seg_len.size > 0]
+    n_dropped = len(episodes) - len(keep)
+    if not keep:
+        raise ValueError("no episode has a complete joint segment; nothing to train on")
+    episodes = [episodes[j] for j in keep]
+    views = [views[j] for j in keep]
+    E = len(views)
+    N, D = episodes[0].obs.shape[1:]
+    P = max(v.points.size for v in views)
+    K = P - 1
+    M = max(max(s.size for s in v.agent_starts) for v in views)
+    M = max(M, 1)
+    has_mask = episodes[0].action_mask is not None
+    A = episodes[0].action_mask.shape[-1] if has_mask else 0
+
+    point_obs = np.zeros((E, P, N, D), np.float32)
+    point_start = np.zeros((E, P, N), bool)
+    point_time = np.zeros((E, P), np.int64)
+    point_valid = np.zeros((E, P), bool)
+    seg_reward = np.zeros((E, K), np.float64)
+    seg_len = np.zeros((E, K), np.int64)
+    seg_start = np.zeros((E, K), np.int64)
+    terminated = np.zeros(E, bool)
+    a_obs = np.zeros((N, E, M, D), np.float32)
+    a_act = np.zeros((N, E, M), np.int64)
+    a_time = np.zeros((N, E, M), np.int64)
+    a_seg = np.zeros((N, E, M), np.int64)
+    a_end_seg = np.zeros((N, E, M), np.int64)
+    a_end = np.zeros((N, E, M), np.int64)
+    a_rew = np.zeros((N, E, M), np.float64)
+    a_len = np.zeros((N, E, M), np.int64)
+    a_valid = np.zeros((N, E, M), bool)
+    a_mask = np.zeros((N, E, M, A), bool) if has_mask else None
+    for e, (ep, v) in enumerate(zip(episodes, views)):
+        p = v.points
+        n_p, n_k = p.size, p.size - 1
+        point_obs[e, :n_p] = ep.obs[p]
+        point_start[e, :n_p] = ep.ready[p]
+        point_start[e, 0] = True
+        point_time[e, :n_p] = p + 1
+        point_valid[e, :n_p] = True
+        seg_reward[e, :n_k] = v.seg_reward
+        seg_len[e, :n_k] = v.seg_len
+        seg_start[e, :n_k] = p[:-1]
+        terminated[e] = v.terminated
+        for i in range(N):
+            s, end = v.agent_starts[i], v.agent_ends[i]
+            m = s.size
+            if m == 0:
+                continue
+            a_obs[i, e, :m] = ep.obs[s, i]
+            a_act[i, e, :m] = ep.actions[s, i]
+            a_time[i, e, :m] = s + 1
+            a_seg[i, e, :m] = np.searchsorted(p, s)
+            a_end_seg[i, e, :m] = np.searchsorted(p, end, side="right") - 1
+            a_end[i, e, :m] = end
+            a_rew[i, e, :m] = _discounted_group_sums(ep.reward, s, int(end[-1]) + 1, gamma)
+            a_len[i, e, :m] = end - s + 1
+            a_valid[i, e, :m] = True
+            if has_mask:
+                a_mask[i, e, :m] = ep.action_mask[s, i] > 0
+    if np.any(a_act[a_valid] < 0):
+        raise ValueError("a ready agent's recorded action is -1; the buffer was fed inconsistent ready flags")
+
+    def t(x: np.ndarray) -> torch.Tensor:
+        return torch.from_numpy(x).to(device)
+
+    return Batch(
+        point_obs=t(point_obs), point_start=t(point_start), point_time=t(point_time), point_valid=t(point_valid),
+        seg_reward=t(seg_reward), seg_len=t(seg_len), seg_valid=t(point_valid[:, 1:].copy()),
+        seg_start_step=t(seg_start), terminated=t(terminated),
+        agent_obs=t(a_obs), agent_action=t(a_act), agent_time=t(a_time), agent_seg=t(a_seg),
+        agent_end_seg=t(a_end_seg), agent_end_step=t(a_end), agent_reward=t(a_rew), agent_len=t(a_len),
+        agent_valid=t(a_valid), agent_mask=None if a_mask is None else t(a_mask), n_dropped=n_dropped,
+    )

@@ -1,0 +1,127 @@
+"""Returns and advantages over joint decision segments (macro-level and micro-level GAE, n-step).
+
+Every algorithm works on the *joint segment* view of an episode (see :mod:`macmarl.buffer`):
+segment ``k`` runs from joint decision point ``l_k`` to ``l_{k+1} - 1``, has length
+``tau_k`` and discounted team reward ``R_k``. Values are given at the ``K + 1`` points
+``l_0 .. l_K``. All functions take episodes padded along ``k`` (``valid`` marks the real
+segments) and are vectorised over episodes.
+
+Bootstrapping: an episode that *terminated* at its last joint done step gets no bootstrap;
+a *truncated* one is bootstrapped from ``V(l_K)``.
+"""
+
+from __future__ import annotations
+
+import torch
+
+LAMBDA_MODES = ("macro", "micro")
+
+
+def _check_shapes(seg_reward: torch.Tensor, seg_len: torch.Tensor, values: torch.Tensor,
+                  terminated: torch.Tensor, valid: torch.Tensor) -> None:
+    E, K = seg_reward.shape
+    if seg_len.shape != (E, K) or valid.shape != (E, K):
+        raise ValueError(f"seg_len and valid must have shape {(E, K)}, got {tuple(seg_len.shape)}, {tuple(valid.shape)}")
+    if values.shape != (E, K + 1):
+        raise ValueError(f"values must have shape {(E, K + 1)} (one per decision point l_0..l_K), got {tuple(values.shape)}")
+    if terminated.shape != (E,):
+        raise ValueError(f"terminated must have shape {(E,)}, got {tuple(terminated.shape)}")
+
+
+def _continuation(valid: torch.Tensor, terminated: torch.Tensor) -> torch.Tensor:
+    """``[E, K]`` 1 where the value after segment k is bootstrapped (0 only at a terminal last segment)."""
+    is_last = valid & ~torch.cat([valid[:, 1:], torch.zeros_like(valid[:, :1])], dim=1)
+    return (~(is_last & terminated[:, None])).to(torch.float64)
+
+
+def segment_gae(
+    seg_reward: torch.Tensor,
+    seg_len: torch.Tensor,
+    values: torch.Tensor,
+    terminated: torch.Tensor,
+    valid: torch.Tensor,
+    gamma: float,
+    lam: float,
+    lambda_mode: str = "macro",
+    faithful_last_target: bool = False,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """GAE over joint segments; returns ``(advantages [E, K], critic targets [E, K])``.
+
+    ``delta_k = R_k + gamma^tau_k * V(l_{k+1}) - V(l_k)`` (no bootstrap after a terminal
+    last segment) and ``A_k = delta_k + c_k * A_{k+1}`` with ``c_k = gamma^tau_k * lam``
+    (``lambda_mode="macro"``: lambda once per joint segment, the ACAC choice) or
+    ``c_k = (gamma * lam)^tau_k`` (``"micro"``). Targets are ``A_k + V(l_k)``; with
+    ``faithful_last_target`` the reference's bug is reproduced: the last segment's target is
+    ``A_{K-1}`` alone. Padding entries get 0. Computed in float64, returned in the values' dtype.
+    """
+    if lambda_mode not in LAMBDA_MODES:
+        raise ValueError(f"lambda_mode must be one of {LAMBDA_MODES}, got {lambda_mode!r}")
+    if not 0.0 <= lam <= 1.0 or not 0.0 < gamma <= 1.0:
+        raise ValueError(f"need 0 <= lam <= 1 and 0 < gamma <= 1, got lam={lam}, gamma={gamma}")
+    _check_shapes(seg_reward, seg_len, values, terminated, valid)
+    out_dtype = values.dtype
+    valid = valid.bool()
+    vf = valid.to(torch.float64)
+    R = seg_reward.to(torch.float64) * vf
+    V = values.to(torch.float64)
+    tau = seg_len.to(torch.float64)
+    g = gamma ** tau
+    chain = g * lam if lambda_mode == "macro" else (gamma * lam) ** tau
+    cont = _continuation(valid, terminated.bool())
+    delta = (R + g * cont * V[:, 1:] - V[:, :-1]) * vf
+    chain = chain * vf
+    E, K = R.shape
+    adv = torch.zeros_like(R)
+    running = torch.zeros(E, dtype=torch.float64)
+    for k in range(K - 1, -1, -1):
+        # padding after the last real segment has delta 0 and chain 0, so it never leaks in.
+        running = delta[:, k] + chain[:, k] * running
+        adv[:, k] = running
+    target = (adv + V[:, :-1]) * vf
+    if faithful_last_target:
+        is_last = valid & ~torch.cat([valid[:, 1:], torch.zeros_like(valid[:, :1])], dim=1)
+        target = torch.where(is_last, adv, target)
+    return adv.to(out_dtype), target.to(out_dtype)
+
+
+def segment_nstep_return(
+    seg_reward: torch.Tensor,
+    seg_len: torch.Tensor,
+    values: torch.Tensor,
+    terminated: torch.Tensor,
+    valid: torch.Tensor,
+    gamma: float,
+    n: int,
+) -> torch.Tensor:
+    """n-step macro return over joint segments (spec 5/6), ``[E, K]``.
+
+    ``G_k = sum_{j<n} gamma^(l_{k+j} - l_k) R_{k+j} + gamma^(l_{k+n} - l_k) V(l_{k+n})``,
+    cut at the episode end (bootstrap from ``V(l_K)`` unless terminated). ``n <= 1`` is the
+    one-step target ``R_k + gamma^tau_k V(l_{k+1})``.
+    """
+    _check_shapes(seg_reward, seg_len, values, terminated, valid)
+    n = max(int(n), 1)
+    valid = valid.bool()
+    vf = valid.to(torch.float64)
+    R = seg_reward.to(torch.float64) * vf
+    V = values.to(torch.float64)
+    g = (gamma ** seg_len.to(torch.float64)) * vf
+    cont = _continuation(valid, terminated.bool())
+    E, K = R.shape
+    # Pad by n so that k + j indexes stay in range; padding has R = 0, g = 0.
+    Rp = torch.cat([R, torch.zeros(E, n, dtype=torch.float64)], dim=1)
+    gp = torch.cat([g, torch.zeros(E, n, dtype=torch.float64)], dim=1)
+    cp = torch.cat([cont, torch.ones(E, n, dtype=torch.float64)], dim=1)
+    Vp = torch.cat([V[:, 1:], torch.zeros(E, n, dtype=torch.float64)], dim=1)  # V(l_{k+1}) at k
+    validp = torch.cat([vf, torch.zeros(E, n, dtype=torch.float64)], dim=1)
+    G = torch.zeros(E, K, dtype=torch.float64)
+    disc = torch.ones(E, K, dtype=torch.float64)
+    for j in range(n):
+        idx = slice(j, j + K)
+        G = G + disc * Rp[:, idx]
+        # Bootstrap where segment k+j is the last one used: j = n-1 or k+j is the episode's last.
+        last_real = validp[:, idx] * (1 - validp[:, j + 1: j + 1 + K])
+        stop_here = last_real if j < n - 1 else validp[:, idx]
+        G = G + disc * gp[:, idx] * cp[:, idx] * Vp[:, idx] * stop_here
+        disc = disc * gp[:, idx] * (1 - stop_here)
+    return (G * vf).to(values.dtype)

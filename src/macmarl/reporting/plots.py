@@ -1,0 +1,83 @@
+"""The learning-curve figure of a sweep: one panel per env, one line per algorithm.
+
+Our curves are solid lines (mean over seeds) with a shaded band of one standard error; the
+paper's, when given, are dashed lines of the same colour. Colours follow the algorithm, the
+same in every panel. Rendering uses matplotlib's Agg backend (no display needed).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Iterable, Mapping
+
+import numpy as np
+
+from macmarl.reporting.curves import DEFAULT_GRID_POINTS, mean_curve
+from macmarl.reporting.paper import paper_key
+from macmarl.reporting.runs import Run
+from macmarl.reporting.stats import natural_key
+
+PaperCurves = Mapping[tuple[str, str], Mapping[int, tuple[np.ndarray, np.ndarray]]]
+
+
+def plot_curves(
+    runs: Iterable[Run],
+    out_path: str | Path,
+    *,
+    paper_curves: PaperCurves | None = None,
+    include_unfinished: bool = False,
+    grid_points: int = DEFAULT_GRID_POINTS,
+) -> Path | None:
+    """Write the learning-curve PNG to ``out_path``; None (nothing written) without any curve."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    by_cell: dict[tuple[str, str], list[tuple[np.ndarray, np.ndarray]]] = {}
+    for run in runs:
+        if run.usable(include_unfinished):
+            by_cell.setdefault(run.key, []).append((run.timesteps, run.returns))
+    if not by_cell:
+        return None
+    envs = sorted({env for env, _ in by_cell}, key=natural_key)
+    algos = sorted({algo for _, algo in by_cell}, key=natural_key)
+    palette = plt.get_cmap("tab10" if len(algos) <= 10 else "tab20")
+    colours = {algo: palette(i % palette.N) for i, algo in enumerate(algos)}
+
+    ncols = min(3, len(envs))
+    nrows = math.ceil(len(envs) / ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(5.0 * ncols, 3.6 * nrows), squeeze=False)
+    for ax, env in zip(axes.flat, envs):
+        for algo in algos:
+            if (env, algo) not in by_cell:
+                continue
+            ours = mean_curve(by_cell[(env, algo)], grid_points)
+            colour = colours[algo]
+            if ours is not None:
+                label = f"{algo} (n={ours.n_seeds})"
+                marker = "o" if len(ours.timesteps) == 1 else None  # a lone point would be invisible
+                ax.plot(ours.timesteps, ours.mean, color=colour, lw=1.6, label=label, marker=marker)
+                band = (ours.mean - ours.se, ours.mean + ours.se)
+                ax.fill_between(ours.timesteps, *band, color=colour, alpha=0.2, lw=0)
+            reference = (paper_curves or {}).get(paper_key(env, algo))
+            if reference:
+                theirs = mean_curve(reference.values(), grid_points)
+                if theirs is not None:
+                    ax.plot(theirs.timesteps, theirs.mean, color=colour, lw=1.2, ls="--", label=f"{algo} (paper)")
+        ax.set_title(env)
+        ax.set_xlabel("timesteps")
+        ax.set_ylabel("eval return")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize="x-small", loc="best")
+    for ax in list(axes.flat)[len(envs) :]:
+        ax.set_visible(False)
+    caption = "solid: mean over seeds, shaded: standard error"
+    fig.suptitle(caption + ("; dashed: paper" if paper_curves else ""), fontsize="small")
+    fig.tight_layout()
+    out_path = Path(out_path)
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out_path, dpi=110)
+    plt.close(fig)
+    return out_path

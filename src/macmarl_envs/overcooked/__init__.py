@@ -1,0 +1,121 @@
+"""Overcooked (ACAC, ICML 2025): agents chop lettuce, onion and tomato, plate them and deliver.
+
+Faithful, bit for bit, to the reference (spec: ``shared/spec/overcooked.md``); the recorded
+golden trajectories replay exactly through the PettingZoo env and the batched core.
+
+Names (``macmarl_envs.make(name)``, ``make_vec(name, num_envs)``, PettingZoo
+``macmarl/<name>-v0``):
+
+* ``ovcA7 ovcB7 ovcC7`` Overcooked-A/B/C, 7x7, 3 agents, 200 micro-steps;
+  ``ovcAR7 ovcBR7 ovcCR7`` their -Rand versions (new layout every episode).
+* ``ovcA11_N6 ... ovcCR11_N6`` Overcooked-Large(-Rand) A/B/C, 11x11, 6 agents, ingredients
+  A..F, 4 plates, 4 knives, 400 micro-steps.
+* ``ovcA7_micro ... ovcCR7_micro`` primitive-action versions of the 7x7 maps.
+
+==============  ============================================================================
+Agents          ``agent_0``.. (index order of spec 3.3), shared team reward
+Macro-actions   small A: 14 = stay, get tomato/lettuce/onion, get plate 1/2, go to knife 1/2,
+                deliver, chop, right, down, left, up; B/C add "go to counter" (index 10,
+                15 actions); large: stay, get A..F, get plate 1..4, go to knife 1..4,
+                deliver, chop, [go to counter on B/C], right, down, left, up (21 / 22).
+                Always all available. Busy agents' inputs are ignored.
+Micro-actions   5 = right, down, left, up, stay (``*_micro``).
+Observation     Box(0, 1) float32; small 32 = per entity (tomato, lettuce, onion: x/N, y/N,
+                chop/3; plates, knives, delivery, agents: x/N, y/N) if inside the agent's
+                5x5 window else zeros, + the recipe one-hot (7); large 48, no one-hot.
+                Macro env: fresh only when ``infos[a]["macro_ready"]``, otherwise the
+                previous one. Micro env: the belief vector (remembered positions).
+State           truth vector (small 25, large 48): every entity's x/N, y/N (+ chop/3).
+Reward          -0.1 per micro-step, +10 per ingredient of the recipe chopped (3rd chop),
+                +200 correct dish delivered (ends the episode), -5 wrong delivery.
+Episode end     termination = correct delivery; truncation at 200 (small) / 400 (large).
+Solved          small direct solution 230 - 0.1 T (scripted plan on A: T = 28, 227.2);
+                large direct solution 200 - 0.1 T (Q1).
+==============  ============================================================================
+
+Layouts are ASCII maps (``#`` counter, ``.`` floor, ``T L O`` or ``A``..``F`` ingredients,
+``P`` plate, ``K`` knife, ``$`` delivery, digits agents; row = x): ``reset(options={"layout":
+rows})`` starts one episode from a map, ``layout=rows`` in the constructor every episode.
+Malformed maps raise ``ValueError`` (unknown character, ragged rows, wrong size, wrong agent
+or item count, walkable outer ring, an item no agent can reach). -Rand layouts are drawn from
+the env copy's own generator (``reset(seed=s)``), never NumPy's global state; they follow the
+reference's procedure but not its legacy random stream, so seeds do not give the reference's
+exact layouts (golden replays inject the recorded layout).
+
+Constructor options: ``family``, ``map_type``, ``rand``, ``micro``, ``layout``, ``task=6``
+(small recipe), ``rewards`` (dict overriding the four reward entries),
+``fix_large_chopped_start`` (fixes Q1), ``max_cycles``, ``render_mode`` (``"ansi"``: the map,
+one character per cell; ``"rgb_array"``; ``"human"`` prints the map).
+
+Quirks of the reference, all kept (spec section 13):
+
+* Q1 Large: ingredients start flagged chopped with progress 0: chop is a no-op, they can be
+  plated at once, and +10 is only earned after a wrong delivery refreshed them.
+* Q2 Refresh after a wrong delivery ignores what lies on the start cell; the content grid then
+  shows only the refreshed item, others at the cell become invisible (stacking; re-chopping
+  refreshed food earns +10 again for -5).
+* Q3 The "go to counter" post-step termination never fires (only the decision-time test).
+* Q4 Large: the deliver macro is a generic go-to (no D-hack, no check C): an empty-handed agent
+  needs one extra bump next to the delivery point.
+* Q5 Hard-coded anti-deadlock moves at absolute cells: deliver at (1,1) with a believed agent
+  at (2,1) -> right (small only); any target at (1,0) from (3,1) with a believed agent at
+  (2,1) -> right (every map, Rand included).
+* Q6 get-macros end as soon as the target is not where believed (the truth is peeked).
+* Q7 Beliefs fall back to an entity's start cell when it vanishes from view: phantom agents
+  and items; primitive-move macros refuse cells believed to hold an agent; the planner routes
+  over beliefs.
+* Q8 Micro observation: remembered chop progress out of view is divided by 3 every step.
+* Q9 No macro-action timeout: an agent can wait forever behind a standing agent (the planner
+  treats agents as free cells, only less preferred at equal priority).
+* Q10 The chop-macro counter resets only on reaching 3 (or at reset); chop while holding
+  something wastes up to 3 bump steps.
+* Q11 get-plate holding a plate ends with a useless bump; holding chopped food it takes two
+  interaction steps (food onto the plate, then the plate).
+* Q12 Small maps number agents, plates and knives column by column (agent 1 = (5,2)).
+* Q13 Planner ties break by a non-strict comparison with visited-on-push (heapq mechanics):
+  paths are not always shortest.
+* Q14 Small recipe test = the set of types on the plate; large = a count of recipe items.
+* Q15 Contested cells go to the agent processed first (lower index); rotations of 4/6
+  agents resolve in the large family only; a pass without progress stops (loop guard).
+* Q16 No step limit in the reference: truncation is added (200 / 400); ready flags are raw,
+  never forced at episode end.
+* Q17 Vision radius is always 2 (5x5 window).
+* Q18 The large family had no global state: added (48-dim truth vector).
+* Q19 A wrong delivery of a plate with k ingredients costs -5 once but re-enables k x (+10).
+
+Also: macro-observations are recomputed only for agents whose macro ended; a held item
+reports its holder's cell; ``infos[a]`` has ``macro_ready`` (= ``ready``), ``cur_macro``,
+``action_mask`` (all ones).
+"""
+
+from __future__ import annotations
+
+from macmarl_envs.overcooked.core import OvercookedCore, env_name
+from macmarl_envs.overcooked.env import OvercookedEnv
+from macmarl_envs.overcooked.layouts import MAPS, parse_layout
+from macmarl_envs.registry import EnvEntry, register_env
+
+CONFIGS: list[tuple[str, str, bool, bool]] = [
+    (family, map_type, rand, micro)
+    for family, micro in (("small", False), ("large", False), ("small", True))
+    for rand in (False, True)
+    for map_type in "ABC"
+]
+
+for _family, _map, _rand, _micro in CONFIGS:
+    register_env(
+        EnvEntry(
+            name=env_name(_family, _map, _rand, _micro),
+            vec_factory=OvercookedCore,
+            parallel_factory=OvercookedEnv,
+            kwargs={"family": _family, "map_type": _map, "rand": _rand, "micro": _micro},
+            max_cycles=400 if _family == "large" else 200,
+            family="overcooked",
+            description=(
+                f"Overcooked{'-Large' if _family == 'large' else ''}{'-Rand' if _rand else ''}-{_map}"
+                f"{' (primitive actions)' if _micro else ''}"
+            ),
+        )
+    )
+
+__all__ = ["CONFIGS", "MAPS", "OvercookedCore", "OvercookedEnv", "env_name", "parse_layout"]

@@ -1,0 +1,76 @@
+"""Name -> environment registry: ``make``, ``make_vec``, ``list_envs`` and PettingZoo registration.
+
+Each env family registers its names here with :func:`register_env`, giving two factories:
+one for the batched core (``make_vec``) and one for the PettingZoo view (``make``). Importing
+:mod:`macmarl_envs` registers every name also in PettingZoo's registry as
+``macmarl/<name>-v0``, so ``pettingzoo.make("parallel", "macmarl/bp10-v0")`` works.
+"""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+from macmarl_envs.core import VecEnvCore
+
+
+@dataclass(frozen=True)
+class EnvEntry:
+    """One registered env name and how to build it."""
+
+    name: str
+    vec_factory: Callable[..., VecEnvCore]  # (num_envs=..., max_cycles=..., autoreset=..., **kwargs)
+    parallel_factory: Callable[..., Any]  # (max_cycles=..., render_mode=..., **kwargs)
+    kwargs: dict[str, Any] = field(default_factory=dict)
+    max_cycles: int = 100
+    family: str = ""
+    description: str = ""
+
+
+_REGISTRY: dict[str, EnvEntry] = {}
+
+
+def register_env(entry: EnvEntry) -> None:
+    if entry.name in _REGISTRY:
+        raise ValueError(f"environment {entry.name!r} is already registered")
+    _REGISTRY[entry.name] = entry
+    try:
+        import pettingzoo
+
+        pettingzoo.register(
+            "parallel",
+            f"macmarl/{entry.name}-v0",
+            entry_point=entry.parallel_factory,
+            max_cycles=entry.max_cycles,
+            kwargs=dict(entry.kwargs),
+        )
+    except (ImportError, AttributeError):  # older PettingZoo without a registry
+        pass
+
+
+def get_entry(name: str) -> EnvEntry:
+    if name not in _REGISTRY:
+        close = difflib.get_close_matches(name, list(_REGISTRY), n=3)
+        hint = f"; did you mean {', '.join(close)}?" if close else ""
+        raise ValueError(f"unknown env {name!r}{hint} Known envs: {', '.join(sorted(_REGISTRY))}")
+    return _REGISTRY[name]
+
+
+def list_envs() -> list[str]:
+    """Every registered env name, in registration order."""
+    return list(_REGISTRY)
+
+
+def make(name: str, **kwargs: Any):
+    """A PettingZoo ``ParallelEnv`` for ``name`` (e.g. ``"bp10"``, ``"ovcA7"``)."""
+    entry = get_entry(name)
+    merged = {**entry.kwargs, "max_cycles": entry.max_cycles, **kwargs}
+    return entry.parallel_factory(**merged)
+
+
+def make_vec(name: str, num_envs: int = 1, **kwargs: Any) -> VecEnvCore:
+    """The batched core of ``name`` with ``num_envs`` copies (auto-reset on by default)."""
+    entry = get_entry(name)
+    merged = {**entry.kwargs, "max_cycles": entry.max_cycles, **kwargs}
+    return entry.vec_factory(num_envs=num_envs, **merged)

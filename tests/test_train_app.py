@@ -1,0 +1,91 @@
+"""The Hydra app: typed config (bad keys/types fail naming them), group precedence, presets,
+the run directory outputs, and ``python -m macmarl.train`` end to end."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from hydra.errors import ConfigCompositionException, MissingConfigException
+from omegaconf.errors import ConfigKeyError, ValidationError
+
+from macmarl.metrics import METRIC_COLUMNS, read_metrics
+from macmarl.trainer import run_training
+from train_config_helpers import TINY, compose_config
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _raises_naming(overrides, word):
+    with pytest.raises((ConfigCompositionException, MissingConfigException, ConfigKeyError, ValidationError)) as info:
+        compose_config(overrides)
+    text = str(info.value) + str(info.value.__cause__)
+    assert word in text
+
+
+def test_default_config_is_acac_on_bp6_with_the_paper_row():
+    cfg = compose_config()
+    assert cfg.env.name == "bp6" and cfg.algo.name == "acac" and cfg.total_timesteps == 500_000
+    assert cfg.algo.clip_ratio == 0.05 and cfg.algo.n_epochs == 2 and cfg.train.n_env == 32
+    assert cfg.train.train_freq == 16 and cfg.algo.lambda_mode == "macro" and cfg.env.gamma == 0.98
+
+
+def test_env_rows_and_ablations():
+    ovc = compose_config(["env=ovcA11_N6", "algo=acac_no_sa"])
+    assert ovc.env.max_len == 400 and ovc.env.gamma == 0.995 and ovc.algo.actor_rnn == 64
+    assert ovc.algo.clip_ratio == 0.01 and ovc.algo.n_epochs == 5 and not ovc.algo.use_attention
+    assert ovc.algo.name == "acac_no_sa"
+    assert compose_config(["algo=acac_micro_gae"]).algo.lambda_mode == "micro"
+    assert compose_config(["algo=acac_duplicate"]).algo.duplicate
+    no_te = compose_config(["algo=acac_no_te"]).algo
+    assert not no_te.time_emb and not no_te.time_emb_actor
+    cli = compose_config(["env=bp10", "algo=acac", "seed=3", "total_timesteps=500000", "algo.use_popart=false"])
+    assert cli.env.name == "bp10" and cli.seed == 3 and not cli.algo.use_popart
+
+
+def test_misspelled_keys_and_wrong_types_fail_naming_them():
+    _raises_naming(["algo.clip_ration=0.1"], "clip_ration")
+    _raises_naming(["trian.n_env=3"], "trian")
+    _raises_naming(["algo.clip_ratio=abc"], "clip_ratio")
+    _raises_naming(["train.collection=sometimes"], "collection")
+    _raises_naming(["algo.use_attention=maybe"], "use_attention")
+    _raises_naming(["env=bp7"], "bp7")
+
+
+def test_booleans_parse_properly():
+    # the reference parsed "False" as true (quirk 14)
+    assert compose_config(["algo.use_popart=False"]).algo.use_popart is False
+
+
+def test_run_directory_outputs(tmp_path):
+    res = run_training(compose_config(TINY + ["env=bp6", "env.max_len=100", "train.max_iterations=4"]),
+                       tmp_path / "run")
+    rows = read_metrics(tmp_path / "run" / "metrics.csv")
+    assert len(rows) == 2 and set(METRIC_COLUMNS) <= set(rows[0])
+    assert int(rows[-1]["timesteps"]) == res.timesteps > 0
+    assert int(rows[-1]["env_steps"]) >= int(rows[-1]["timesteps"])
+    status = json.loads((tmp_path / "run" / "status.json").read_text())
+    assert status["status"] == "finished" and status["env"] == "bp6" and status["algo"] == "acac"
+    assert set(status) == {"status", "env", "algo", "seed", "timesteps", "wall_s", "error"}
+    assert "clip_ratio" in (tmp_path / "run" / "config.yaml").read_text()
+    assert (tmp_path / "run" / "checkpoints" / "last.pt").exists()
+
+
+def test_failed_run_writes_failed_status(tmp_path):
+    with pytest.raises(ValueError, match="eval_freq"):
+        run_training(compose_config(TINY + ["train.eval_freq=2"]), tmp_path / "bad")
+    status = json.loads((tmp_path / "bad" / "status.json").read_text())
+    assert status["status"] == "failed" and "eval_freq" in status["error"]
+
+
+def test_module_entry_point_runs_smoke(tmp_path):
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"), WANDB_MODE="disabled")
+    out = subprocess.run(
+        [sys.executable, "-m", "macmarl.train", "experiment=smoke", f"run_dir={tmp_path / 'cli'}",
+         f"hydra.run.dir={tmp_path / 'hydra'}", "total_timesteps=300"],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert json.loads((tmp_path / "cli" / "status.json").read_text())["status"] == "finished"
+    assert read_metrics(tmp_path / "cli" / "metrics.csv")

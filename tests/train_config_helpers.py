@@ -1,0 +1,19 @@
+"""Compose the training config as the app does (for the training tests)."""
+
+from hydra import compose, initialize_config_dir
+
+from macmarl.config import register_configs
+from macmarl.train import CONF_DIR
+
+TINY = [
+    "experiment=smoke", "logger=disabled", "logger.progress=none", "train.n_env=4", "train.train_freq=4",
+    "train.eval_freq=8", "train.eval_num_epi=3", "algo.actor_mlp=[8,8]", "algo.actor_rnn=8",
+    "algo.critic_mlp=[8,8]", "algo.critic_rnn=8", "algo.eps_stable_at=200", "algo.c_target_update_freq=8",
+    "env.max_len=20", "total_timesteps=100000000",
+]
+
+
+def compose_config(overrides=()):
+    register_configs()
+    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
+        return compose("config", overrides=list(overrides))
