@@ -57,6 +57,8 @@ class AlgoConfig:
     lambda_mode: LambdaMode = LambdaMode.macro
     faithful_last_target: bool = False  # reproduce the reference's last critic target (quirk 1)
     n_step_td: int = 5  # n of n-step return targets (unused by ACAC)
+    advantage_at: str = "start"  # vanilla loss: joint segment where a macro-action starts or ends (NIACC)
+    faithful_bootstrap_time: bool = False  # vanilla loss: reference's shifted bootstrap time indices (quirk 11)
     clip_ratio: float = 0.05
     n_epochs: int = 2
     n_minibatch: int = 1  # 1 = one full-batch step per epoch (the reference)

@@ -125,3 +125,34 @@ def segment_nstep_return(
         G = G + disc * gp[:, idx] * cp[:, idx] * Vp[:, idx] * stop_here
         disc = disc * gp[:, idx] * (1 - stop_here)
     return (G * vf).to(values.dtype)
+
+
+def own_nstep_return(
+    own_reward: torch.Tensor,
+    own_len: torch.Tensor,
+    next_values: torch.Tensor,
+    terminal: torch.Tensor,
+    valid: torch.Tensor,
+    gamma: float,
+    n: int,
+) -> torch.Tensor:
+    """n-step return of every agent over its *own* completed macro-actions (Mac-IAICC, spec 6.2).
+
+    Shapes ``[N, E, M]`` (``terminal``: ``[N, E]``). Macro-action ``j`` of an agent brings
+    ``own_reward[j] = sum gamma^(u - start_j) r_u`` over its ``own_len[j]`` micro-steps;
+    ``next_values[j]`` is the value at the agent's next start (the step after ``j`` ends).
+    ``terminal`` marks sequences whose last macro-action ended with the terminated episode
+    (no bootstrap there). This is :func:`segment_nstep_return` with the agent's macro-actions
+    as the segments.
+    """
+    N, E, M = own_reward.shape
+    if next_values.shape != (N, E, M) or own_len.shape != (N, E, M) or valid.shape != (N, E, M):
+        raise ValueError(f"own_len, next_values and valid must have shape {(N, E, M)}, got "
+                         f"{tuple(own_len.shape)}, {tuple(next_values.shape)}, {tuple(valid.shape)}")
+    if terminal.shape != (N, E):
+        raise ValueError(f"terminal must have shape {(N, E)}, got {tuple(terminal.shape)}")
+    values = torch.cat([torch.zeros_like(next_values[..., :1]), next_values], dim=-1)  # V at start 0 unused
+    G = segment_nstep_return(own_reward.reshape(N * E, M), own_len.reshape(N * E, M),
+                             values.reshape(N * E, M + 1), terminal.reshape(N * E), valid.reshape(N * E, M),
+                             gamma, n)
+    return G.reshape(N, E, M)

@@ -18,7 +18,7 @@ import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from macmarl.algorithms import ActorCriticLearner
+from macmarl.algorithms import build_learner
 from macmarl.buffer import build_batch
 from macmarl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from macmarl.metrics import MetricsCSV, Progress, WandbLogger, write_status
@@ -133,8 +133,8 @@ def _train(cfg: DictConfig, run_dir: Path, resume: bool, make_core: Callable[[in
         raise ValueError(f"env core truncates at {train_core.max_cycles} steps, above env.max_len={cfg.env.max_len}")
     train_core.reset(seed=seed)
     eval_core.reset(seed=seed + EVAL_SEED_OFFSET)
-    learner = ActorCriticLearner(ac, train_core.n_agents, train_core.obs_dim, train_core.n_actions,
-                                 int(cfg.env.max_len), gamma)
+    learner = build_learner(ac, train_core.n_agents, train_core.obs_dim, train_core.n_actions,
+                            int(cfg.env.max_len), gamma)
     runner = Runner(train_core, learner.actor, np.random.default_rng(seed), gamma, _value(tc.collection))
     evaluator = Runner(eval_core, learner.actor, np.random.default_rng(seed + EVAL_SEED_OFFSET), gamma,
                        "faithful", record=False)

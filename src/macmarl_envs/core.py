@@ -87,6 +87,9 @@ class VecEnvCore(ABC):
         self._cur_macro = np.full((B, N), -1, dtype=np.int64)
         self._t = np.zeros(B, dtype=np.int64)
         self._ended = np.zeros(B, dtype=bool)
+        self._any_ended = False
+        self._all_actions = np.ones((B, N, self.n_actions), dtype=np.int8)
+        self._all_actions.flags.writeable = False
         self._rngs: list[np.random.Generator] = [np.random.default_rng(b) for b in range(B)]
         self._has_reset = False
 
@@ -104,6 +107,7 @@ class VecEnvCore(ABC):
         self._reset_envs(idx, options)
         self._t[:] = 0
         self._ended[:] = False
+        self._any_ended = False
         self._ready[:] = True
         self._cur_macro[:] = -1
         self._has_reset = True
@@ -117,6 +121,7 @@ class VecEnvCore(ABC):
         self._reset_envs(idx, options)
         self._t[idx] = 0
         self._ended[idx] = False
+        self._any_ended = bool(self._ended.any())
         self._ready[idx] = True
         self._cur_macro[idx] = -1
 
@@ -124,7 +129,7 @@ class VecEnvCore(ABC):
         """Advance every env copy by one micro-step."""
         if not self._has_reset:
             raise RuntimeError(f"{self.name}: call reset() before step()")
-        if self._ended.any():
+        if self._any_ended:
             raise RuntimeError(
                 f"{self.name}: env copies {np.flatnonzero(self._ended).tolist()} have ended; "
                 "reset them before stepping (autoreset=False)"
@@ -138,16 +143,18 @@ class VecEnvCore(ABC):
         final_obs = self._obs.copy()
         final_ready = self._ready.copy()
         cur_macro = self._cur_macro.copy()
-        if done.any():
+        any_done = bool(done.any())
+        if any_done:
             ended = np.flatnonzero(done)
             if self.autoreset:
                 self.reset_envs(ended)
             else:
                 self._ended[ended] = True
+                self._any_ended = True
         return StepResult(
-            obs=self._obs.copy() if done.any() else final_obs,
+            obs=self._obs.copy() if any_done else final_obs,
             reward=np.asarray(reward, dtype=np.float64),
-            ready=self._ready.copy() if done.any() else final_ready,
+            ready=self._ready.copy() if any_done else final_ready,
             terminated=terminated,
             truncated=truncated,
             cur_macro=cur_macro,
@@ -166,8 +173,8 @@ class VecEnvCore(ABC):
         return self._t.copy()
 
     def action_mask(self) -> np.ndarray:
-        """``[B, N, A]`` int8 availability of each action (all ones unless overridden)."""
-        return np.ones((self.num_envs, self.n_agents, self.n_actions), dtype=np.int8)
+        """``[B, N, A]`` int8 availability of each action (all ones unless overridden; read-only)."""
+        return self._all_actions
 
     def check_actions(self, actions: np.ndarray | Sequence[Sequence[int]]) -> np.ndarray:
         """Validate a joint action batch; busy agents may send anything (e.g. -1)."""
@@ -176,7 +183,7 @@ class VecEnvCore(ABC):
             raise ValueError(
                 f"{self.name}: actions must have shape {(self.num_envs, self.n_agents)}, got {acts.shape}"
             )
-        if not np.issubdtype(acts.dtype, np.integer):
+        if acts.dtype.kind not in "iu":
             if not np.all(np.isfinite(acts)) or not np.all(acts == np.round(acts)):
                 bad = np.argwhere(~(np.isfinite(acts) & (acts == np.round(acts))) & self._ready)
                 if bad.size:

@@ -51,6 +51,7 @@ class MacroParallelEnv(ParallelEnv):
         if s_low is not None:
             self.state_space = spaces.Box(low=s_low, high=s_high, shape=(core.state_dim,), dtype=np.float32)
         self._obs = np.zeros((core.n_agents, core.obs_dim), dtype=np.float32)
+        self._agent_names = frozenset(self.possible_agents)
 
     # Subclasses may narrow the spaces.
     def observation_bounds(self) -> tuple[float | None, float | None]:
@@ -111,31 +112,24 @@ class MacroParallelEnv(ParallelEnv):
 
     # ------------------------------------------------------------------ helpers
     def _joint_action(self, actions: dict[str, Any]) -> np.ndarray:
-        ready = self.core.ready[0]
-        unknown = set(actions) - set(self.possible_agents)
-        if unknown:
-            raise ValueError(f"{self.core.name}: unknown agent(s) {sorted(unknown)}; agents are {self.possible_agents}")
+        ready = self.core._ready[0]
+        if len(actions) > len(self.possible_agents) or not self._agent_names.issuperset(actions):
+            unknown = sorted(set(actions) - self._agent_names)
+            raise ValueError(f"{self.core.name}: unknown agent(s) {unknown}; agents are {self.possible_agents}")
+        n_actions = self.core.n_actions
         joint = np.full(self.core.n_agents, -1, dtype=np.int64)
         for i, agent in enumerate(self.possible_agents):
-            if agent not in actions or actions[agent] is None:
-                if ready[i]:
-                    raise ValueError(f"{self.core.name}: {agent} is ready (macro_ready=True) but got no action")
-                continue
-            value = actions[agent]
-            try:
-                as_int = int(np.asarray(value).reshape(()))
-                ok = float(np.asarray(value).reshape(())) == as_int
-            except (TypeError, ValueError):
-                ok = False
-            if not ok:
-                if ready[i]:
-                    raise ValueError(f"{self.core.name}: {agent} got action {value!r}, not an integer")
-                continue
-            if ready[i] and not 0 <= as_int < self.core.n_actions:
-                raise ValueError(
-                    f"{self.core.name}: {agent} got action {as_int}, outside 0..{self.core.n_actions - 1}"
-                )
-            joint[i] = as_int if ready[i] else -1
+            value = actions.get(agent)
+            if not ready[i]:
+                continue  # busy: whatever was sent is ignored
+            if value is None:
+                raise ValueError(f"{self.core.name}: {agent} is ready (macro_ready=True) but got no action")
+            as_int = _as_int(value)
+            if as_int is None:
+                raise ValueError(f"{self.core.name}: {agent} got action {value!r}, not an integer")
+            if not 0 <= as_int < n_actions:
+                raise ValueError(f"{self.core.name}: {agent} got action {as_int}, outside 0..{n_actions - 1}")
+            joint[i] = as_int
         return joint
 
     def _obs_dict(self, obs: np.ndarray) -> dict[str, np.ndarray]:
@@ -147,6 +141,20 @@ class MacroParallelEnv(ParallelEnv):
             a: {"macro_ready": bool(ready[i]), "cur_macro": int(cur_macro[i]), "action_mask": mask[i].copy()}
             for i, a in enumerate(self.possible_agents)
         }
+
+
+def _as_int(value: Any) -> int | None:
+    """``value`` as an int if it is an integral scalar (Python or NumPy), else None."""
+    if isinstance(value, (int, np.integer)) and not isinstance(value, bool):
+        return int(value)
+    try:
+        arr = np.asarray(value)
+        if arr.size != 1 or arr.dtype.kind not in "iuf":
+            return None
+        x = arr.reshape(()).item()
+    except (TypeError, ValueError):
+        return None
+    return int(x) if float(x).is_integer() else None
 
 
 def parallel_env_factory(cls: type[MacroParallelEnv], **fixed: Any) -> Callable[..., MacroParallelEnv]:

@@ -9,7 +9,11 @@ name in the config):
 * :data:`LOSSES`: ``name -> fn(logp, logp_old, adv, valid, cfg) -> (loss, diagnostics)``.
 """
 
+from macmarl.algorithms import baselines  # noqa: F401  (registers the baselines' critics, targets, losses)
 from macmarl.algorithms.components import CRITICS, LOSSES, RETURN_TARGETS
+from macmarl.algorithms.factory import LEARNERS, build_learner
 from macmarl.algorithms.learner import ActorCriticLearner
+from macmarl.algorithms.td_learner import MacroTDLearner
 
-__all__ = ["CRITICS", "LOSSES", "RETURN_TARGETS", "ActorCriticLearner"]
+__all__ = ["CRITICS", "LEARNERS", "LOSSES", "RETURN_TARGETS", "ActorCriticLearner", "MacroTDLearner",
+           "build_learner"]

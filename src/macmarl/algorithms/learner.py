@@ -73,15 +73,18 @@ class ActorCriticLearner:
             target = popart.normalize(target).float()
             adv = adv.float()
             agent_adv = torch.gather(adv[None].expand(batch.agent_seg.shape[0], -1, -1), 2, batch.agent_seg)
-            logp_old, _ = self.log_probs(batch, eps)
         vf = valid.float()
         n_valid = vf.sum().clamp(min=1.0)
         stats: dict[str, float] = {}
+        logp_old = None
         for _ in range(cfg.n_epochs):
             values = self.critic(batch, index, dropout=True)[:, :-1]
             value_loss = (((target - values) ** 2) * vf).sum() / n_valid
             self._step(self.critic_opt, value_loss, self.critic.parameters())
             logp, entropy = self.log_probs(batch, eps)
+            if logp_old is None:
+                # The actors have not moved yet: the first epoch's log-probs are the old ones.
+                logp_old = logp.detach()
             policy_loss, diag = self.actor_loss(logp, logp_old, agent_adv, batch.agent_valid, cfg)
             self._step(self.actor_opt, policy_loss, self.actor.parameters())
             av = batch.agent_valid.float()

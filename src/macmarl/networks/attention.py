@@ -50,9 +50,8 @@ class AgentAttentionBlock(nn.Module):
         q, k, v = self.qkv(h).split(d, dim=-1)
         hd = d // self.n_heads
         q, k, v = (t.reshape(R, N, self.n_heads, hd).transpose(1, 2) for t in (q, k, v))
-        att = torch.softmax(q @ k.transpose(-1, -2) / math.sqrt(hd), dim=-1)
-        att = F.dropout(att, p, training=p > 0)
-        y = (att @ v).transpose(1, 2).reshape(R, N, d)
+        y = F.scaled_dot_product_attention(q, k, v, dropout_p=p)  # softmax(qk^T / sqrt(hd)) with dropout, v
+        y = y.transpose(1, 2).reshape(R, N, d)
         x = x + F.dropout(self.attn_proj(y), p, training=p > 0)
         h = F.gelu(self.fc(self.ln2(x)), approximate="tanh")
         x = x + F.dropout(self.mlp_proj(h), p, training=p > 0)

@@ -4,11 +4,10 @@ Every compiled rule takes a :class:`Kitchen` (the mutable state of ``B`` env cop
 axis = copy) and a :class:`Rules` (constants of one env configuration). Entity indices follow
 the observation order: ingredients, plates, knives, delivery, agents.
 
-Performance notes for the compiled code: a compiled function that *calls* another function
-with the tuple pays about a microsecond per call for marshalling its arrays, so every helper
-taking ``(S, R, ...)`` is declared ``inline="always"``; and each attribute access on the
-tuple costs a reference-count round trip, so hot functions bind the arrays they use to
-locals first.
+Performance note: only the top-level kernels (``kernel``) take the tuples; they unpack them
+once and hand plain arrays and integers to the rules. A compiled function that passes a
+tuple of arrays on to other compiled functions measured about 0.3-1 us per call site
+(reference-count traffic on every member), several times the cost of the rule itself.
 """
 
 from __future__ import annotations
@@ -56,15 +55,11 @@ Rules = namedtuple(
         "macro_kind",  # [A] int64
         "macro_arg",  # [A] int64
         "counter_rows",  # [R] int64 candidate rows of "go to counter"
-        "recipe",  # [I] bool ingredient belongs to the dish
-        "chop_earns",  # [I] bool finishing its chop earns the subtask reward
+        "recipe",  # [I] bool ingredient belongs to the dish (finishing its chop earns the subtask reward)
         "one_hot",  # index of the recipe one-hot entry, -1 for none
         "coord",  # [N] float32 x / N (a table: exact, and cheaper than dividing)
         "chop_value",  # [4] float32 c / 3
-        "step_penalty",
-        "subtask_reward",
-        "correct_reward",
-        "wrong_reward",
+        "rewards",  # [4] float64 step penalty, subtask finished, correct delivery, wrong delivery
     ],
 )
 
@@ -114,14 +109,13 @@ def make_rules(
         macro_arg=args,
         counter_rows=np.array(counter_rows, dtype=np.int64).reshape(-1),
         recipe=recipe,
-        chop_earns=recipe.copy(),
         one_hot=int(one_hot),
         coord=(np.arange(family.size, dtype=np.float64) / family.size).astype(np.float32),
         chop_value=(np.arange(4, dtype=np.float64) / 3).astype(np.float32),
-        step_penalty=float(rewards["step penalty"]),
-        subtask_reward=float(rewards["subtask finished"]),
-        correct_reward=float(rewards["correct delivery"]),
-        wrong_reward=float(rewards["wrong delivery"]),
+        rewards=np.array(
+            [rewards["step penalty"], rewards["subtask finished"], rewards["correct delivery"], rewards["wrong delivery"]],
+            dtype=np.float64,
+        ),
     )
 
 

@@ -8,8 +8,7 @@ import numpy as np
 
 from macmarl_envs.core import VecEnvCore
 from macmarl_envs.overcooked.arrays import Rules, allocate_kitchen, macro_table, make_rules
-from macmarl_envs.overcooked.belief import global_state
-from macmarl_envs.overcooked.kernel import start_copies, step_copies
+from macmarl_envs.overcooked.kernel import global_state, start_copies, step_copies
 from macmarl_envs.overcooked.layouts import COUNTER_ROWS, LARGE, MAPS, SMALL, Family, Layout, parse_layout
 from macmarl_envs.overcooked.randomize import random_layout
 from macmarl_envs.overcooked import render
@@ -108,12 +107,8 @@ class OvercookedCore(VecEnvCore):
 
     # ------------------------------------------------------------------ VecEnvCore hooks
     def _reset_envs(self, idx: np.ndarray, options: dict[str, Any] | None) -> None:
-        rows = None
-        if options:
-            unknown = set(options) - {"layout"}
-            if unknown:
-                raise ValueError(f"{self.name}: unknown reset option(s) {sorted(unknown)}; the only option is 'layout'")
-            rows = options.get("layout")
+        # Other option keys are ignored, as PettingZoo's API test expects.
+        rows = options.get("layout") if options else None
         if not hasattr(self, "_layouts"):
             self._layouts: list[Layout] = [self._fixed] * self.num_envs
         S = self.kitchen

@@ -225,16 +225,17 @@ def try_rotation(pos, grid, items, holding, n_ing, n_pl, a0, n, b, i, prim, proc
 
 
 @njit(cache=True)
-def micro_step(S, R, b, prim, processed, chain):
+def micro_step(
+    pos, init, grid, chop, chopped, items, holding, knives, n_ing, n_pl, n_kn, n, large, recipe, rewards,
+    b, prim, processed, chain,
+):
     """Apply primitives ``prim`` [n] to env copy ``b``; returns (team reward, correct delivery).
 
-    ``processed`` (bool [n]) and ``chain`` (int64 [3n]) are work arrays.
+    ``rewards`` = (step penalty, subtask, correct delivery, wrong delivery); ``processed``
+    (bool [n]) and ``chain`` (int64 [3n]) are work arrays.
     """
-    pos, init, grid, chop, chopped = S.pos, S.init, S.grid, S.chop, S.chopped
-    items, holding, knives = S.plate_items, S.holding, S.knife_holds
-    n_ing, n_pl, n_kn, n, large, recipe = R.n_ingredients, R.n_plates, R.n_knives, R.n_agents, R.large, R.recipe
     a0 = n_ing + n_pl + n_kn + 1
-    reward = R.step_penalty
+    reward = rewards[0]
     done = False
     for i in range(n):
         processed[i] = False
@@ -274,12 +275,12 @@ def micro_step(S, R, b, prim, processed, chain):
                     b, i, cx, cy, code,
                 )
                 if event == 1:
-                    reward += R.subtask_reward
+                    reward += rewards[1]
                 elif event == 2:
-                    reward += R.correct_reward
+                    reward += rewards[2]
                     done = True
                 elif event == 3:
-                    reward += R.wrong_reward
+                    reward += rewards[3]
         n_done = 0
         for i in range(n):
             if processed[i]:

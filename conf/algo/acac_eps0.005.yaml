@@ -1,0 +1,8 @@
+# ACAC clip-ratio sensitivity (spec 4.3, the paper's "eps0.005"): clip_ratio 0.005. The env files set
+# clip_ratio after the algo file, so the value is applied by conf/tuning/acac_eps0.005_<env>.yaml
+# (Overcooked 7x7 maps, where the paper ran it); other envs keep their clip ratio.
+defaults:
+  - acac
+  - _self_
+name: acac_eps0.005
+clip_ratio: 0.005

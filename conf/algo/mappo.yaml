@@ -1,0 +1,19 @@
+# MAPPO on the micro-action envs (spec 8, "standard MAPPO"; every hyperparameter an assumption,
+# see docs/algorithms.md): per-agent recurrent actors (no time embedding, no LayerNorm), one
+# centralized recurrent critic over the joint observation at every step with a PopArt head,
+# PPO clip 0.2 on standardised advantages, GAE lambda 0.95, lr 5e-4, 5 epochs, no epsilon
+# exploration, value bootstraps from the current critic. The per-env rows (clip, epochs,
+# target period, epsilon) are in conf/tuning/mappo_<env>.yaml because env/ files set them.
+name: mappo
+critic: padded_joint
+loss: ppo_adv_norm
+return_target: gae
+lambda_mode: micro
+gae_lambda: 0.95
+a_lr: 5.0e-4
+c_lr: 5.0e-4
+use_popart: true
+time_emb: false
+time_emb_actor: false
+use_actor_ln: false
+use_attention: false
