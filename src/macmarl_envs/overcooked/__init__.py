@@ -40,11 +40,12 @@ Malformed maps raise ``ValueError`` (unknown character, ragged rows, wrong size,
 or item count, walkable outer ring, an item no agent can reach). -Rand layouts are drawn from
 the env copy's own generator (``reset(seed=s)``), never NumPy's global state; they follow the
 reference's procedure but not its legacy random stream, so seeds do not give the reference's
-exact layouts (golden replays inject the recorded layout).
+exact layouts (golden replays inject the recorded layout); ``legacy_rand=True`` uses a private
+legacy ``RandomState(seed + b)`` per copy instead and then reproduces them exactly.
 
 Constructor options: ``family``, ``map_type``, ``rand``, ``micro``, ``layout``, ``task=6``
 (small recipe), ``rewards`` (dict overriding the four reward entries),
-``fix_large_chopped_start`` (fixes Q1), ``max_cycles``, ``render_mode`` (``"ansi"``: the map,
+``fix_large_chopped_start`` (fixes Q1), ``legacy_rand``, ``max_cycles``, ``render_mode`` (``"ansi"``: the map,
 one character per cell; ``"rgb_array"``; ``"human"`` prints the map).
 
 Quirks of the reference, all kept (spec section 13):
@@ -85,15 +86,24 @@ Quirks of the reference, all kept (spec section 13):
 
 Also: macro-observations are recomputed only for agents whose macro ended; a held item
 reports its holder's cell; ``infos[a]`` has ``macro_ready`` (= ``ready``), ``cur_macro``,
-``action_mask`` (all ones).
+``primitive`` (the primitive action executed, -1 after reset) and ``action_mask`` (all ones).
+
+Speed: the rules are compiled with numba (``cache=True``; the first import after a change to
+a rule module recompiles once, about 20-40 s, see ``jit_cache``). Batched B=1024 on one core:
+about 380,000 micro-steps per CPU-second on ``ovcA7`` and 130,000 on ``ovcA11_N6``
+(``benchmarks/env_throughput.py``), about 100 times the reference.
 """
 
 from __future__ import annotations
 
-from macmarl_envs.overcooked.core import OvercookedCore, env_name
-from macmarl_envs.overcooked.env import OvercookedEnv
-from macmarl_envs.overcooked.layouts import MAPS, parse_layout
-from macmarl_envs.registry import EnvEntry, register_env
+from macmarl_envs.overcooked.jit_cache import drop_stale_cache
+
+drop_stale_cache()  # before any compiled rule is loaded from numba's cache
+
+from macmarl_envs.overcooked.core import OvercookedCore, env_name  # noqa: E402
+from macmarl_envs.overcooked.env import OvercookedEnv  # noqa: E402
+from macmarl_envs.overcooked.layouts import MAPS, parse_layout  # noqa: E402
+from macmarl_envs.registry import EnvEntry, register_env  # noqa: E402
 
 CONFIGS: list[tuple[str, str, bool, bool]] = [
     (family, map_type, rand, micro)

@@ -4,10 +4,11 @@ Every compiled rule takes a :class:`Kitchen` (the mutable state of ``B`` env cop
 axis = copy) and a :class:`Rules` (constants of one env configuration). Entity indices follow
 the observation order: ingredients, plates, knives, delivery, agents.
 
-Performance note: only the top-level kernels (``kernel``) take the tuples; they unpack them
-once and hand plain arrays and integers to the rules. A compiled function that passes a
-tuple of arrays on to other compiled functions measured about 0.3-1 us per call site
-(reference-count traffic on every member), several times the cost of the rule itself.
+Performance notes: only the top-level kernels (``kernel``) take the tuples; they unpack them
+once and hand plain arrays and integers to the rules (a compiled function passing a tuple of
+arrays on to other compiled functions measured 0.3-1 us per call site, several times the
+rule's own cost). For the same reason (reference counts) the rules index arrays directly,
+``a[b, i, k]``, instead of taking row views such as ``a[b]``. Small helpers are inlined.
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ Kitchen = namedtuple(
         "macro",  # [B, n] int64 current macro-action
         "ready",  # [B, n] bool macro-action ended (next action is read)
         "chop_count",  # [B, n] int64 chop-macro counter (persists, Q10)
+        "primitive",  # [B, n] int64 primitive action each agent executed in the last step (-1 at reset)
         "belief",  # [B, n, E, 2] int64 believed entity positions
         "belief_progress",  # [B, n, I] float64 believed chop progress (micro observation)
         "obs",  # [B, n, D] float32 held observation
@@ -113,7 +115,7 @@ def make_rules(
         coord=(np.arange(family.size, dtype=np.float64) / family.size).astype(np.float32),
         chop_value=(np.arange(4, dtype=np.float64) / 3).astype(np.float32),
         rewards=np.array(
-            [rewards["step penalty"], rewards["subtask finished"], rewards["correct delivery"], rewards["wrong delivery"]],
+            [rewards[k] for k in ("step penalty", "subtask finished", "correct delivery", "wrong delivery")],
             dtype=np.float64,
         ),
     )
@@ -136,6 +138,7 @@ def allocate_kitchen(family: Family, num_envs: int, obs_dim: int) -> Kitchen:
         macro=np.full((B, n), -1, dtype=np.int64),
         ready=np.ones((B, n), dtype=bool),
         chop_count=np.zeros((B, n), dtype=np.int64),
+        primitive=np.full((B, n), -1, dtype=np.int64),
         belief=np.zeros((B, n, E, 2), dtype=np.int64),
         belief_progress=np.zeros((B, n, I), dtype=np.float64),
         obs=np.zeros((B, n, obs_dim), dtype=np.float32),

@@ -76,49 +76,52 @@ def belief_grid(pos, belief, static, n_ing, k0, d, n, b, i, out):
     out[pos[b, d + 1 + i, 0] * size + pos[b, d + 1 + i, 1]] = AGENT
 
 
-@njit(cache=True)
-def truth_vector(pos, chop, coord, chop_value, n_ing, n_ent, b, out, ax, ay, everywhere):
-    """Normalized truth of every entity into ``out`` (zeros outside the window around
-    (ax, ay) unless ``everywhere``): x/N, y/N (+ c/3 for ingredients). Returns its length."""
+@njit(cache=True, inline="always")
+def truth_vector(pos, chop, coord, chop_value, n_ing, n_ent, b, out, row, ax, ay, everywhere):
+    """Normalized truth of every entity into ``out[b, row]`` (zeros outside the window around
+    (ax, ay) unless ``everywhere``): x/N, y/N (+ c/3 for ingredients). Returns its length.
+
+    ``out`` is indexed directly rather than through a row view: views cost refcounts."""
     k = 0
     for e in range(n_ent):
         x, y = pos[b, e, 0], pos[b, e, 1]
         width = 3 if e < n_ing else 2
         if everywhere or in_window(ax, ay, x, y):
-            out[k] = coord[x]
-            out[k + 1] = coord[y]
+            out[b, row, k] = coord[x]
+            out[b, row, k + 1] = coord[y]
             if e < n_ing:
-                out[k + 2] = chop_value[chop[b, e]]
+                out[b, row, k + 2] = chop_value[chop[b, e]]
         else:
             for w in range(width):
-                out[k + w] = 0.0
+                out[b, row, k + w] = 0.0
         k += width
     return k
 
 
 @njit(cache=True)
-def macro_observation(pos, chop, coord, chop_value, n_ing, a0, n, one_hot, b, i, out):
-    """Agent ``i``'s macro-observation (spec 9.1) into ``out``."""
-    k = truth_vector(pos, chop, coord, chop_value, n_ing, a0 + n, b, out, pos[b, a0 + i, 0], pos[b, a0 + i, 1], False)
-    for w in range(k, out.shape[0]):
-        out[w] = 0.0
+def macro_observation(pos, chop, coord, chop_value, n_ing, a0, n, one_hot, b, i, obs):
+    """Agent ``i``'s macro-observation (spec 9.1) into ``obs[b, i]``."""
+    ax, ay = pos[b, a0 + i, 0], pos[b, a0 + i, 1]
+    k = truth_vector(pos, chop, coord, chop_value, n_ing, a0 + n, b, obs, i, ax, ay, False)
+    for w in range(k, obs.shape[2]):
+        obs[b, i, w] = 0.0
     if one_hot >= 0:
-        out[one_hot] = 1.0
+        obs[b, i, one_hot] = 1.0
 
 
 @njit(cache=True)
-def belief_observation(belief, progress, coord, n_ing, n_ent, one_hot, b, i, out):
-    """Agent ``i``'s micro-observation (spec 9.2: the normalized belief vector) into ``out``."""
+def belief_observation(belief, progress, coord, n_ing, n_ent, one_hot, b, i, obs):
+    """Agent ``i``'s micro-observation (spec 9.2: the normalized belief vector) into ``obs[b, i]``."""
     k = 0
     for e in range(n_ent):
-        out[k] = coord[belief[b, i, e, 0]]
-        out[k + 1] = coord[belief[b, i, e, 1]]
+        obs[b, i, k] = coord[belief[b, i, e, 0]]
+        obs[b, i, k + 1] = coord[belief[b, i, e, 1]]
         if e < n_ing:
-            out[k + 2] = progress[b, i, e]
+            obs[b, i, k + 2] = progress[b, i, e]
             k += 3
         else:
             k += 2
-    for w in range(k, out.shape[0]):
-        out[w] = 0.0
+    for w in range(k, obs.shape[2]):
+        obs[b, i, w] = 0.0
     if one_hot >= 0:
-        out[one_hot] = 1.0
+        obs[b, i, one_hot] = 1.0

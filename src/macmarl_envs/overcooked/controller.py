@@ -33,7 +33,7 @@ def _adjacent(x, y, tx, ty):
     return abs(x - tx) + abs(y - ty) == 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def target_entity(kind, arg, n_ing, n_pl, n_kn):
     """Entity index a get / go-to / deliver macro heads for."""
     if kind == MK_GET_INGREDIENT:
@@ -45,7 +45,7 @@ def target_entity(kind, arg, n_ing, n_pl, n_kn):
     return n_ing + n_pl + n_kn
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _unchopped_on_knife(pos, knives, chopped, n_ing, k0, n_kn, b, x, y):
     """Is (x, y) a knife holding an unchopped ingredient?"""
     k = first_at(pos, k0, n_kn, b, x, y)

@@ -10,7 +10,7 @@ from macmarl_envs.core import VecEnvCore
 from macmarl_envs.overcooked.arrays import Rules, allocate_kitchen, macro_table, make_rules
 from macmarl_envs.overcooked.kernel import global_state, start_copies, step_copies
 from macmarl_envs.overcooked.layouts import COUNTER_ROWS, LARGE, MAPS, SMALL, Family, Layout, parse_layout
-from macmarl_envs.overcooked.randomize import random_layout
+from macmarl_envs.overcooked.randomize import LegacyDraws, random_layout
 from macmarl_envs.overcooked import render
 
 DEFAULT_REWARDS = {"subtask finished": 10.0, "correct delivery": 200.0, "wrong delivery": -5.0, "step penalty": -0.1}
@@ -34,7 +34,9 @@ class OvercookedCore(VecEnvCore):
     replaces the default map for every episode; ``reset(options={"layout": rows})`` for one
     episode. ``task`` picks the small-family recipe (6 = lettuce-onion-tomato salad);
     ``rewards`` overrides entries of :data:`DEFAULT_REWARDS`; ``fix_large_chopped_start=True``
-    fixes quirk Q1 (large ingredients then start genuinely unchopped).
+    fixes quirk Q1 (large ingredients then start genuinely unchopped). ``legacy_rand=True``
+    draws -Rand layouts from a private legacy ``RandomState(seed + b)`` per copy instead of the
+    copy's generator, which reproduces the reference's layouts exactly (spec 12).
     """
 
     def __init__(
@@ -50,6 +52,7 @@ class OvercookedCore(VecEnvCore):
         task: int = 6,
         rewards: Mapping[str, float] | None = None,
         fix_large_chopped_start: bool = False,
+        legacy_rand: bool = False,
     ):
         if family not in FAMILIES:
             raise ValueError(f"family must be one of {sorted(FAMILIES)}, got {family!r}")
@@ -66,6 +69,8 @@ class OvercookedCore(VecEnvCore):
         self.rand = bool(rand)
         self.micro = bool(micro)
         self.task = int(task)
+        self.legacy_rand = bool(legacy_rand)
+        self._legacy: list[LegacyDraws] = []
         self.start_chopped = fam.large and not fix_large_chopped_start
         self.name = env_name(family, map_type, rand, micro)
         self.n_agents = fam.n_agents
@@ -89,6 +94,7 @@ class OvercookedCore(VecEnvCore):
         self._reward = np.zeros(self.num_envs, dtype=np.float64)
         self._terminated = np.zeros(self.num_envs, dtype=bool)
         self._fixed = parse_layout(MAPS[(family, map_type)], fam)
+        self._layouts: list[Layout] = [self._fixed] * self.num_envs
 
     # ------------------------------------------------------------------ layouts
     def episode_layout(self, index: int, rows: Sequence[str] | str | None = None) -> Layout:
@@ -98,7 +104,8 @@ class OvercookedCore(VecEnvCore):
         if self.default_layout is not None:
             return self.default_layout
         if self.rand:
-            return parse_layout(random_layout(self.family, self.map_type, self.rng(index)), self.family)
+            source = self._legacy[index] if self.legacy_rand else self.rng(index)
+            return parse_layout(random_layout(self.family, self.map_type, source), self.family)
         return self._fixed
 
     def layout_rows(self, index: int = 0) -> tuple[str, ...]:
@@ -106,11 +113,15 @@ class OvercookedCore(VecEnvCore):
         return self._layouts[index].rows
 
     # ------------------------------------------------------------------ VecEnvCore hooks
+    def reset(self, seed: int | Sequence[int] | None = None, options: dict[str, Any] | None = None):
+        if self.legacy_rand and (seed is not None or not self._legacy):
+            seeds = self._expand_seed(seed) if seed is not None else [None] * self.num_envs
+            self._legacy = [LegacyDraws(s) for s in seeds]
+        return super().reset(seed=seed, options=options)
+
     def _reset_envs(self, idx: np.ndarray, options: dict[str, Any] | None) -> None:
         # Other option keys are ignored, as PettingZoo's API test expects.
         rows = options.get("layout") if options else None
-        if not hasattr(self, "_layouts"):
-            self._layouts: list[Layout] = [self._fixed] * self.num_envs
         S = self.kitchen
         for b in idx:
             lay = self.episode_layout(int(b), rows)

@@ -19,7 +19,7 @@ from macmarl_envs.overcooked.layouts import AGENT, COUNTER, DELIVERY, FLOOR, ING
 from macmarl_envs.overcooked.planner import ACTION_DX, ACTION_DY, STAY
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def move_entity(pos, items, n_ing, n_pl, b, e, x, y):
     """Put entity ``e`` at (x, y); a plate carries its contents along."""
     pos[b, e, 0] = x
@@ -32,7 +32,7 @@ def move_entity(pos, items, n_ing, n_pl, b, e, x, y):
                 pos[b, g, 1] = y
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def move_agent(pos, items, holding, n_ing, n_pl, a0, b, i, x, y):
     """Agent ``i`` (entity ``a0 + i``) and what it holds to (x, y); not the content grid."""
     pos[b, a0 + i, 0] = x
@@ -42,7 +42,7 @@ def move_agent(pos, items, holding, n_ing, n_pl, a0, b, i, x, y):
         move_entity(pos, items, n_ing, n_pl, b, h, x, y)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def first_at(pos, first, count, b, x, y):
     """Offset (0..count-1) of the first entity of ``first .. first+count-1`` at (x, y), or -1."""
     for k in range(count):
@@ -51,7 +51,7 @@ def first_at(pos, first, count, b, x, y):
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def ingredient_at(pos, n_ing, large, b, x, y, code):
     """The ingredient an agent finds at a cell showing ingredient ``code``: small family = the
     one of that type; large family = the first in A..F order lying there, whatever the letter."""
@@ -60,7 +60,7 @@ def ingredient_at(pos, n_ing, large, b, x, y, code):
     return first_at(pos, 0, n_ing, b, x, y)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def refresh_ingredient(pos, init, grid, chop, chopped, b, g):
     """Back to its start cell, unchopped, whatever lies there (Q2)."""
     x, y = init[b, g, 0], init[b, g, 1]
@@ -106,7 +106,9 @@ def deliver(pos, init, grid, chop, chopped, items, n_ing, n_pl, n_kn, large, rec
 
 
 @njit(cache=True)
-def interact(pos, init, grid, chop, chopped, items, holding, knives, n_ing, n_pl, n_kn, large, recipe, b, i, cx, cy, code):
+def interact(
+    pos, init, grid, chop, chopped, items, holding, knives, n_ing, n_pl, n_kn, large, recipe, b, i, cx, cy, code
+):
     """Agent ``i`` bumps into the non-floor, non-agent cell (cx, cy).
 
     Returns 0 nothing special, 1 an ingredient of the recipe finished chopping, 2 correct

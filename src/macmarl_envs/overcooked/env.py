@@ -16,7 +16,8 @@ class OvercookedEnv(MacroParallelEnv):
     The arguments are those of :class:`~macmarl_envs.overcooked.core.OvercookedCore`;
     defaults reproduce the paper. ``reset(options={"layout": rows})`` starts an episode from
     an ASCII map. Besides the contract's entries, ``infos[agent]`` carries ``ready`` (the same
-    flag as ``macro_ready``, the spec's name).
+    flag as ``macro_ready``, the spec's name) and ``primitive`` (the primitive action the agent
+    executed in the step, -1 after reset).
     """
 
     def __init__(
@@ -31,6 +32,7 @@ class OvercookedEnv(MacroParallelEnv):
         task: int = 6,
         rewards: Mapping[str, float] | None = None,
         fix_large_chopped_start: bool = False,
+        legacy_rand: bool = False,
     ):
         core = OvercookedCore(
             num_envs=1,
@@ -44,6 +46,7 @@ class OvercookedEnv(MacroParallelEnv):
             task=task,
             rewards=rewards,
             fix_large_chopped_start=fix_large_chopped_start,
+            legacy_rand=legacy_rand,
         )
         super().__init__(core, render_mode=render_mode)
 
@@ -55,6 +58,8 @@ class OvercookedEnv(MacroParallelEnv):
 
     def _infos(self, ready: np.ndarray, cur_macro: np.ndarray) -> dict[str, dict[str, Any]]:
         infos = super()._infos(ready, cur_macro)
-        for agent, info in infos.items():
+        executed = self.core.kitchen.primitive[0]
+        for i, info in enumerate(infos.values()):
             info["ready"] = info["macro_ready"]
+            info["primitive"] = int(executed[i])
         return infos

@@ -237,7 +237,9 @@ def _parse_cached(rows: tuple[str, ...], family: Family) -> Layout:
             on_ring = x in (0, n - 1) or y in (0, n - 1)
             if ch == "." or ch.isdigit():
                 if on_ring:
-                    raise ValueError(f"walkable cell {ch!r} at (x={x}, y={y}) on the outer ring; the ring must be counter")
+                    raise ValueError(
+                        f"walkable cell {ch!r} at (x={x}, y={y}) on the outer ring; the ring must be counter"
+                    )
                 static[x, y] = FLOOR
                 grid[x, y] = FLOOR if ch == "." else AGENT
                 if ch.isdigit():
@@ -293,7 +295,9 @@ def _parse_cached(rows: tuple[str, ...], family: Family) -> Layout:
     return Layout(rows=rows, grid=grid, static=static, positions=pos)
 
 
-def layout_from_codes(grid: Sequence[Sequence[int]], agents: Sequence[Sequence[int]], family: Family) -> tuple[str, ...]:
+def layout_from_codes(
+    grid: Sequence[Sequence[int]], agents: Sequence[Sequence[int]], family: Family
+) -> tuple[str, ...]:
     """ASCII rows of a layout recorded as the reference's cell codes (golden files)."""
     if family.large:
         codes = {0: ".", 1: "#", 2: ".", 3: "P", 4: "K", 5: "$"} | {6 + k: c for k, c in enumerate(family.ingredients)}

@@ -21,44 +21,51 @@ ACTION_DX = np.array([0, 1, 0, -1, 0], dtype=np.int64)
 ACTION_DY = np.array([1, 0, -1, 0, 0], dtype=np.int64)
 
 
-@njit(cache=True)
-def _sift_toward_root(heap, key, pos):
-    item = heap[pos]
+# Rows of the planner's int64 work array (indexed directly: row views would cost refcounts).
+NODE_X, NODE_Y, NODE_G, NODE_ACT, NODE_KEY, HEAP = range(6)
+
+
+@njit(cache=True, inline="always")
+def _sift_toward_root(w, pos):
+    item = w[HEAP, pos]
+    key = w[NODE_KEY, item]
     while pos > 0:
         parent = (pos - 1) >> 1
-        if key[item] <= key[heap[parent]]:
-            heap[pos] = heap[parent]
+        if key <= w[NODE_KEY, w[HEAP, parent]]:
+            w[HEAP, pos] = w[HEAP, parent]
             pos = parent
             continue
         break
-    heap[pos] = item
+    w[HEAP, pos] = item
 
 
-@njit(cache=True)
-def _pop(heap, size, key):
-    """heapq.heappop on ``heap[:size]``; returns (node, new size)."""
+@njit(cache=True, inline="always")
+def _pop(w, size):
+    """heapq.heappop on the heap row's first ``size`` entries; returns (node, new size)."""
     size -= 1
-    last = heap[size]
+    last = w[HEAP, size]
     if size == 0:
         return last, 0
-    top = heap[0]
-    heap[0] = last
+    top = w[HEAP, 0]
+    w[HEAP, 0] = last
     pos = 0
     child = 1
     while child < size:
         right = child + 1
-        if right < size and not key[heap[child]] <= key[heap[right]]:
+        if right < size and not w[NODE_KEY, w[HEAP, child]] <= w[NODE_KEY, w[HEAP, right]]:
             child = right
-        heap[pos] = heap[child]
+        w[HEAP, pos] = w[HEAP, child]
         pos = child
         child = 2 * pos + 1
-    heap[pos] = last
-    _sift_toward_root(heap, key, pos)
+    w[HEAP, pos] = last
+    _sift_toward_root(w, pos)
     return top, size
 
 
 @njit(cache=True)
-def first_move(bgrid: np.ndarray, n: int, sx: int, sy: int, tx: int, ty: int, scratch: np.ndarray, visited: np.ndarray) -> int:
+def first_move(
+    bgrid: np.ndarray, n: int, sx: int, sy: int, tx: int, ty: int, scratch: np.ndarray, visited: np.ndarray
+) -> int:
     """First primitive action of the planner's path from (sx, sy) to (tx, ty), or STAY.
 
     ``bgrid`` is the agent's flattened belief grid (cell (x, y) at ``x * n + y``; belief floor
@@ -68,24 +75,20 @@ def first_move(bgrid: np.ndarray, n: int, sx: int, sy: int, tx: int, ty: int, sc
     Node order: a precedes b iff f_a < f_b or (f_a == f_b and pass_a <= pass_b), which is
     exactly ``key_a <= key_b`` with ``key = 2 f + pass`` (pass is 0 or 1).
     """
+    w = scratch
     for c in range(n * n):
         visited[c] = False
-    node_x = scratch[0]
-    node_y = scratch[1]
-    node_g = scratch[2]
-    key = scratch[3]
-    heap = scratch[4]
-    act = scratch[5]
-    node_x[0], node_y[0], node_g[0], act[0] = sx, sy, 0, -1
-    key[0] = 2 * (abs(sx - tx) + abs(sy - ty))
+    w[NODE_X, 0], w[NODE_Y, 0], w[NODE_G, 0], w[NODE_ACT, 0] = sx, sy, 0, -1
+    w[NODE_KEY, 0] = 2 * (abs(sx - tx) + abs(sy - ty))
     n_nodes = 1
-    heap[0] = 0
+    w[HEAP, 0] = 0
     size = 1
     visited[sx * n + sy] = True
     while size > 0:
-        node, size = _pop(heap, size, key)
-        x, y = node_x[node], node_y[node]
-        g1 = node_g[node] + 1
+        node, size = _pop(w, size)
+        x, y = w[NODE_X, node], w[NODE_Y, node]
+        g1 = w[NODE_G, node] + 1
+        inherited = w[NODE_ACT, node]
         for k in range(4):
             a = EXPAND_ACTIONS[k]
             cx = x + ACTION_DX[a]
@@ -95,13 +98,13 @@ def first_move(bgrid: np.ndarray, n: int, sx: int, sy: int, tx: int, ty: int, sc
             c = cx * n + cy
             if visited[c]:
                 continue
-            first = act[node] if act[node] >= 0 else a
+            first = inherited if inherited >= 0 else a
             code = bgrid[c]
             if code == FLOOR or code == AGENT:
-                node_x[n_nodes], node_y[n_nodes], node_g[n_nodes], act[n_nodes] = cx, cy, g1, first
-                key[n_nodes] = 2 * (g1 + abs(cx - tx) + abs(cy - ty)) + (1 if code == AGENT else 0)
-                heap[size] = n_nodes
-                _sift_toward_root(heap, key, size)
+                w[NODE_X, n_nodes], w[NODE_Y, n_nodes], w[NODE_G, n_nodes], w[NODE_ACT, n_nodes] = cx, cy, g1, first
+                w[NODE_KEY, n_nodes] = 2 * (g1 + abs(cx - tx) + abs(cy - ty)) + (1 if code == AGENT else 0)
+                w[HEAP, size] = n_nodes
+                _sift_toward_root(w, size)
                 size += 1
                 n_nodes += 1
                 visited[c] = True

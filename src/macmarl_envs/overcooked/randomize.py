@@ -4,8 +4,11 @@ The draw follows the reference's procedure (agents first, as a set, with both ha
 occupied; then every other object, in ascending reference cell code, on a free outer-ring
 cell that touches walkable floor) and returns ASCII rows, which then go through the same
 parser as every other map. The reference draws from NumPy's global legacy generator; here
-the per-copy ``numpy.random.Generator`` is used, so layouts are distributionally equal to the
-reference's, not identical for the same seed (golden replays inject the recorded layout).
+the per-copy ``numpy.random.Generator`` is used by default, so layouts are distributionally
+equal to the reference's, not identical for the same seed (golden replays inject the recorded
+layout). :class:`LegacyDraws` (a private legacy ``RandomState`` per copy) reproduces the
+reference's layouts exactly: with seed s the first layout is the reference's after a global
+``np.random.seed(s)`` (spec 12, 15; test vector A5).
 """
 
 from __future__ import annotations
@@ -18,6 +21,16 @@ from macmarl_envs.overcooked.layouts import MAPS, Family
 # delivery 7, onion 8; large plate 3, knife 4, delivery 5, A..F 6..11.
 _SMALL_ORDER = ("T", "L", "P", "P", "K", "K", "$", "O")
 _LARGE_ORDER = ("P",) * 4 + ("K",) * 4 + ("$",) + tuple("ABCDEF")
+
+
+class LegacyDraws:
+    """A private legacy Mersenne-Twister generator with the ``Generator.integers`` call shape."""
+
+    def __init__(self, seed: int | None):
+        self._state = np.random.RandomState(seed)
+
+    def integers(self, low: int, high: int, size: int | None = None):
+        return self._state.randint(low, high, size=size)
 
 
 def ring_candidates(size: int, map_type: str) -> list[tuple[int, int]]:
@@ -38,8 +51,11 @@ def ring_candidates(size: int, map_type: str) -> list[tuple[int, int]]:
     return cells
 
 
-def random_layout(family: Family, map_type: str, rng: np.random.Generator) -> tuple[str, ...]:
-    """A randomized kitchen of ``map_type`` as ASCII rows."""
+def random_layout(family: Family, map_type: str, rng: np.random.Generator | LegacyDraws) -> tuple[str, ...]:
+    """A randomized kitchen of ``map_type`` as ASCII rows; ``rng`` needs only ``integers``.
+
+    The call sequence is the reference's: one size-2 draw in [1, N-1) per agent candidate,
+    one scalar draw in [0, len(candidates)) per object placement attempt."""
     base = MAPS[(family.name, map_type)]
     size = family.size
     mid = size // 2

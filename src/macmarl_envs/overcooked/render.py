@@ -99,7 +99,8 @@ def rgb_array(core: "OvercookedCore", index: int = 0) -> np.ndarray:
             continue
         gx, gy = S.pos[index, g]
         margin = 0.34 if g in held else 0.2
-        _draw_ingredient(draw, _box(gx, gy, margin), fam.ingredients[g], int(S.chop[index, g]), bool(S.chopped[index, g]))
+        chop, chopped = int(S.chop[index, g]), bool(S.chopped[index, g])
+        _draw_ingredient(draw, _box(gx, gy, margin), fam.ingredients[g], chop, chopped)
     for i in range(fam.n_agents):
         ax, ay = S.pos[index, fam.agent0 + i]
         colour = AGENT_RGB[i % len(AGENT_RGB)]
