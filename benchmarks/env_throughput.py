@@ -30,7 +30,9 @@ from macmarl_envs.core import VecEnvCore
 
 BATCH_SIZES = (1, 64, 1024)
 ACTION_BANK = 64  # pre-drawn joint actions, cycled through
-TARGET = ("bp", 1024, 2_000_000)
+# Targets of the batched cores at B=1024 (issues 2 and 3): env name prefix -> micro-steps/s.
+TARGETS = {"bp": 2_000_000, "ovcA7": 300_000, "ovcA11_N6": 60_000}
+TARGET_B = 1024
 
 
 def pin_to_one_core(cpu: int | None) -> int:
@@ -142,10 +144,11 @@ def print_table(results: dict[str, dict[str, dict[str, float]]], batch_sizes: tu
     if share < 0.9:
         print(f"note: the core was shared (this process got as little as {share:.0%} of it); "
               "--json also gives micro_steps_per_cpu_s")
-    prefix, B, target = TARGET
+    B = TARGET_B
     key = f"vec_B{B}"
     for name, row in results.items():
-        if not name.startswith(prefix) or "micro" in name or key not in row:
+        target = next((t for prefix, t in TARGETS.items() if name.startswith(prefix)), None)
+        if target is None or "micro" in name or key not in row:
             continue
         wall_rate, cpu_rate = row[key]["micro_steps_per_s"], row[key]["micro_steps_per_cpu_s"]
         verdict = "meets" if wall_rate >= target else "MISSES"

@@ -7,6 +7,7 @@ and users pass their own env cores (``lambda num_envs: VecEnvCore``).
 
 from __future__ import annotations
 
+import json
 import logging
 import shutil
 import time
@@ -115,8 +116,18 @@ def run_training(cfg: DictConfig, run_dir: str | Path, make_core: Callable[[int]
     except SimulatedKill:
         raise
     except BaseException as exc:
-        write_status(run_dir, "failed", env_name, algo_name, seed, 0, 0.0, f"{type(exc).__name__}: {exc}")
+        last = _last_status(run_dir)
+        write_status(run_dir, "failed", env_name, algo_name, seed, last.get("timesteps", 0), last.get("wall_s", 0.0),
+                     f"{type(exc).__name__}: {exc}")
         raise
+
+
+def _last_status(run_dir: Path) -> dict[str, Any]:
+    """The progress recorded in ``status.json`` (updated at every evaluation), or ``{}``."""
+    try:
+        return json.loads((run_dir / "status.json").read_text())
+    except (OSError, ValueError):
+        return {}
 
 
 def _train(cfg: DictConfig, run_dir: Path, resume: bool, make_core: Callable[[int], VecEnvCore],

@@ -48,11 +48,12 @@ class MacroTDLearner(ActorCriticLearner):
                              f"got {cfg.return_target!r}")
         if cfg.advantage_at not in ADVANTAGE_AT:
             raise ValueError(f"algo.advantage_at must be one of {ADVANTAGE_AT}, got {cfg.advantage_at!r}")
-        super().__init__(cfg, n_agents, obs_dim, n_actions, max_len, gamma)
         self.own = cfg.return_target == "nstep_own"
-        if self.own and cfg.critic != "padded_per_agent":
-            raise ValueError(f"algo.return_target='nstep_own' needs one critic per agent "
-                             f"(algo.critic='padded_per_agent'), got {cfg.critic!r}")
+        if self.own != (cfg.critic == "padded_per_agent"):
+            raise ValueError("algo.return_target='nstep_own' goes with one critic per agent "
+                             f"(algo.critic='padded_per_agent') and only with it; got return_target="
+                             f"{cfg.return_target!r}, critic={cfg.critic!r}")
+        super().__init__(cfg, n_agents, obs_dim, n_actions, max_len, gamma)
 
     def _predictions(self, batch: Batch, values: torch.Tensor) -> torch.Tensor:
         """Critic values where targets live: joint ``[E, K]`` at ``l_0..l_{K-1}``, or own ``[N, E, M]`` at starts."""
