@@ -48,14 +48,10 @@ class Experiment:
     seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
 
     def runs(self, seeds: tuple[int, ...], envs: set[str] | None, algos: set[str] | None) -> list[tuple[str, str, int]]:
-        out = []
-        for env_names, algo_names in self.grid:
-            for env in env_names:
-                for algo in algo_names:
-                    if (envs and env not in envs) or (algos and algo not in algos):
-                        continue
-                    out.extend((env, algo, s) for s in seeds)
-        return out
+        # Seed-major order: an interrupted sweep has covered every cell with its first seeds.
+        return [(env, algo, seed) for seed in seeds for env_names, algo_names in self.grid
+                for env in env_names for algo in algo_names
+                if not (envs and env not in envs) and not (algos and algo not in algos)]
 
 
 EXPERIMENTS = {
@@ -88,7 +84,8 @@ EXPERIMENTS = {
 
 
 def run_dir(experiment: str, env: str, algo: str, seed: int) -> Path:
-    return RESULTS / experiment / "runs" / algo / env / f"seed{seed}"
+    """Relative to the repository root (the runs' working directory)."""
+    return (RESULTS / experiment / "runs" / algo / env / f"seed{seed}").relative_to(ROOT)
 
 
 def run_state(path: Path) -> str:
@@ -106,7 +103,7 @@ def run_state(path: Path) -> str:
 
 
 def train_command(env: str, algo: str, seed: int, path: Path, state: str, extra: list[str]) -> list[str]:
-    cmd = [sys.executable, "-m", "macmarl.train", f"env={env}", f"algo={algo}", f"seed={seed}",
+    cmd = ["python", "-m", "macmarl.train", f"env={env}", f"algo={algo}", f"seed={seed}",
            "experiment=paper", "logger=disabled", "logger.progress=lines", f"run_dir={path}"]
     cmd.append("resume=true" if state == "resumable" else "overwrite=true")
     return cmd + extra
@@ -128,14 +125,17 @@ def machine_info() -> dict[str, object]:
 
 
 def launch(cmd: list[str], path: Path, log: Path, core: int | None) -> tuple[int, float]:
+    path = ROOT / path
     path.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ, OMP_NUM_THREADS="1", MKL_NUM_THREADS="1", PYTHONUNBUFFERED="1")
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "src"), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-    if core is not None and hasattr(os, "sched_setaffinity"):
+    argv = [sys.executable, *cmd[1:]] if cmd[0] == "python" else cmd
+    if core is not None:
+        argv = ["taskset", "-c", str(core), *argv]
         cmd = ["taskset", "-c", str(core), *cmd]
     start = time.perf_counter()
     with open(path / "train.log", "a") as out:
-        rc = subprocess.call(cmd, stdout=out, stderr=subprocess.STDOUT, cwd=ROOT, env=env)
+        rc = subprocess.call(argv, stdout=out, stderr=subprocess.STDOUT, cwd=ROOT, env=env)
     wall = time.perf_counter() - start
     with open(log, "a") as f:
         f.write(json.dumps({"cmd": shlex.join(cmd), "rc": rc, "wall_s": round(wall, 1),
@@ -163,6 +163,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--envs", default=None, help="comma-separated env names to keep")
     p.add_argument("--algos", default=None, help="comma-separated algorithm names to keep")
     p.add_argument("--jobs", type=int, default=1, help="runs at once, each pinned to its own core")
+    p.add_argument("--cores", default=None, help="comma-separated CPUs to pin runs to (sets --jobs)")
     p.add_argument("--dry-run", action="store_true", help="print what would run")
     p.add_argument("--report-only", action="store_true", help="only (re)build the report")
     p.add_argument("overrides", nargs="*", default=[], help="extra macmarl-train overrides (recorded)")
@@ -182,7 +183,7 @@ def main(argv: list[str] | None = None) -> int:
     todo = []
     for env, algo, seed in exp.runs(seeds, envs, algos):
         path = run_dir(exp.name, env, algo, seed)
-        state = run_state(path)
+        state = run_state(ROOT / path)
         if state != "finished":
             todo.append((path, train_command(env, algo, seed, path, state, args.overrides)))
     print(f"{exp.name}: {len(todo)} runs to do")
@@ -195,8 +196,13 @@ def main(argv: list[str] | None = None) -> int:
     (out / "machine.json").write_text(json.dumps(machine_info(), indent=2) + "\n")
     log = out / "commands.jsonl"
     free_cores: queue.Queue[int | None] = queue.Queue()
-    for i in range(max(1, args.jobs)):  # one core per concurrent run
-        free_cores.put(i % (os.cpu_count() or 1) if args.jobs > 1 else None)
+    if args.cores:
+        cores = [int(c) for c in args.cores.split(",")]
+        args.jobs = len(cores)
+    else:
+        cores = [i % (os.cpu_count() or 1) for i in range(args.jobs)] if args.jobs > 1 else [None]
+    for core in cores:  # one core per concurrent run
+        free_cores.put(core)
 
     def work(item: tuple[Path, list[str]]) -> int:
         path, cmd = item
@@ -205,7 +211,7 @@ def main(argv: list[str] | None = None) -> int:
             rc, wall = launch(cmd, path, log, core)
         finally:
             free_cores.put(core)
-        print(f"[{'ok' if rc == 0 else f'rc={rc}'}] {path.relative_to(RESULTS)} in {wall:.0f} s", flush=True)
+        print(f"[{'ok' if rc == 0 else f'rc={rc}'}] {path} in {wall:.0f} s", flush=True)
         return rc
 
     with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
