@@ -8,6 +8,8 @@ defaults:
   - optional tuning: ${algo}_${env}
   - experiment: default
   - logger: offline
+  # --multirun jobs run in parallel on this machine (joblib, 2 jobs); hydra/launcher=slurm for a cluster.
+  - override hydra/launcher: local
   - _self_
 
 hydra:

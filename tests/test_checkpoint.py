@@ -60,3 +60,25 @@ def test_mismatched_checkpoint_is_refused(tmp_path):
                      make_core=make_toy)
     with pytest.raises(CheckpointError, match="seed"):
         run_training(compose_config(over + ["resume=true", "seed=5"]), tmp_path / "r", make_core=make_toy)
+
+
+def test_resume_before_first_checkpoint_starts_again(tmp_path):
+    # A job killed before its first checkpoint (a preempted Slurm job, say) is requeued with
+    # resume=true: it starts from the beginning and ends like an uninterrupted run.
+    over = TINY + ["train.max_iterations=6", "train.checkpoint_every=100"]
+    full = run_training(compose_config(over), tmp_path / "full", make_core=make_toy)
+    with pytest.raises(SimulatedKill):
+        run_training(compose_config(over), tmp_path / "killed", make_core=make_toy, kill_after_iterations=3)
+    assert not (tmp_path / "killed" / "checkpoints" / "last.pt").exists()
+    resumed = run_training(compose_config(over + ["resume=true"]), tmp_path / "killed", make_core=make_toy)
+    assert resumed.iterations == full.iterations == 6
+    assert _rows(tmp_path / "full" / "metrics.csv") == _rows(tmp_path / "killed" / "metrics.csv")
+
+
+def test_finished_run_without_checkpoint_is_not_touched(tmp_path):
+    over = TINY + ["train.max_iterations=2"]
+    run_training(compose_config(over), tmp_path / "r", make_core=make_toy)
+    (tmp_path / "r" / "checkpoints" / "last.pt").unlink()
+    with pytest.raises(FileExistsError, match="finished"):
+        run_training(compose_config(over + ["resume=true"]), tmp_path / "r", make_core=make_toy)
+    assert (tmp_path / "r" / "metrics.csv").exists()

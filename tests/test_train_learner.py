@@ -72,3 +72,14 @@ def test_unknown_components_are_named():
     cfg = compose_config(TINY + ["algo.n_minibatch=4"])
     with pytest.raises(ValueError, match="n_minibatch"):
         ActorCriticLearner(cfg.algo, 2, 4, 3, 20, 0.9)
+
+
+def test_entropy_bonus_raises_policy_entropy():
+    # Same seed, batch and updates; the only difference is the bonus, which pulls towards uniform.
+    def entropy_after(ent_coef):
+        learner, batch = _setup(["algo.a_lr=0.05", "algo.clip_ratio=0.0", f"algo.ent_coef={ent_coef}"])
+        for _ in range(5):
+            stats = learner.update(batch, 0.0)
+        return stats["entropy"]
+
+    assert entropy_after(1.0) > entropy_after(0.0) + 1e-3

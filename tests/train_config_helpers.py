@@ -1,9 +1,6 @@
 """Compose the training config as the app does (for the training tests)."""
 
-from hydra import compose, initialize_config_dir
-
-from macmarl.config import register_configs
-from macmarl.train import CONF_DIR
+from macmarl.train import compose_config  # noqa: F401  (re-exported for the tests)
 
 TINY = [
     "experiment=smoke", "logger=disabled", "logger.progress=none", "train.n_env=4", "train.train_freq=4",
@@ -11,9 +8,3 @@ TINY = [
     "algo.critic_mlp=[8,8]", "algo.critic_rnn=8", "algo.eps_stable_at=200", "algo.c_target_update_freq=8",
     "env.max_len=20", "total_timesteps=100000000",
 ]
-
-
-def compose_config(overrides=()):
-    register_configs()
-    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
-        return compose("config", overrides=list(overrides))

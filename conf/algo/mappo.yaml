@@ -2,7 +2,7 @@
 # see docs/algorithms.md): per-agent recurrent actors (no time embedding, no LayerNorm), one
 # centralized recurrent critic over the joint observation at every step with a PopArt head,
 # PPO clip 0.2 on standardised advantages, GAE lambda 0.95, lr 5e-4, 5 epochs, no epsilon
-# exploration, value bootstraps from the current critic. The per-env rows (clip, epochs,
+# exploration, entropy bonus 0.01, value bootstraps from the current critic. The per-env rows (clip, epochs,
 # target period, epsilon) are in conf/tuning/mappo_<env>.yaml because env/ files set them.
 name: mappo
 critic: padded_joint
@@ -17,3 +17,4 @@ time_emb: false
 time_emb_actor: false
 use_actor_ln: false
 use_attention: false
+ent_coef: 0.01

@@ -65,6 +65,7 @@ class AlgoConfig:
     a_lr: float = 3e-4
     c_lr: float = 3e-4
     grad_clip_norm: float = 0.0  # 0 = off
+    ent_coef: float = 0.0  # entropy bonus of the PPO actor loss (0 in every reference config; MAPPO 0.01)
     c_target_update_freq: int = 64  # counted episodes between hard target-critic copies
     eps_start: float = 1.0
     eps_end: float = 0.01

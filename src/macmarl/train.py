@@ -25,6 +25,18 @@ CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 register_configs()
 
 
+def compose_config(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
+    """The config ``macmarl-train <overrides>`` would run, for programmatic use.
+
+    >>> cfg = compose_config(["env=bp10", "seed=3"])   # then macmarl.trainer.run_training(cfg, run_dir)
+    """
+    from hydra import compose, initialize_config_dir
+
+    register_configs()
+    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
+        return compose("config", overrides=list(overrides))
+
+
 def run_dir_of(cfg: DictConfig) -> Path:
     """``cfg.run_dir`` when given, else the directory Hydra made for this job."""
     if cfg.run_dir:

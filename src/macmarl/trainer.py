@@ -72,10 +72,14 @@ def prepare_run_dir(run_dir: Path, resume: bool, overwrite: bool) -> bool:
     if resume:
         if ckpt.exists():
             return True
+        if _last_status(run_dir).get("status") == "finished":
+            raise FileExistsError(f"{run_dir} is marked finished but has no checkpoint ({ckpt} missing); "
+                                  "refusing to touch it: use overwrite=true to start again")
+        # Killed before its first checkpoint (e.g. a preempted Slurm job): nothing finished is lost
+        # by starting again, and the same seed reproduces the rows it had written.
         if existing:
-            raise FileExistsError(f"{run_dir} holds {existing} but no checkpoint to resume from "
-                                  f"({ckpt} missing); use overwrite=true to start again")
-        return False
+            log.warning("%s has no checkpoint yet; resume=true starts the run from the beginning", run_dir)
+        overwrite = True
     if existing and not overwrite:
         raise FileExistsError(f"run directory {run_dir} already holds {existing}; pass resume=true to continue "
                               "it, overwrite=true to replace it, or choose another run_dir/seed")

@@ -86,8 +86,13 @@ class ActorCriticLearner:
                 # The actors have not moved yet: the first epoch's log-probs are the old ones.
                 logp_old = logp.detach()
             policy_loss, diag = self.actor_loss(logp, logp_old, agent_adv, batch.agent_valid, cfg)
-            self._step(self.actor_opt, policy_loss, self.actor.parameters())
             av = batch.agent_valid.float()
+            actor_loss = policy_loss
+            if cfg.ent_coef:
+                # Per agent mean over its macro-actions, summed over agents (as the surrogate).
+                agent_entropy = (entropy * av).sum(dim=(1, 2)) / av.sum(dim=(1, 2)).clamp(min=1.0)
+                actor_loss = policy_loss - cfg.ent_coef * agent_entropy.sum()
+            self._step(self.actor_opt, actor_loss, self.actor.parameters())
             stats = {
                 "value_loss": float(value_loss.detach()), "policy_loss": float(policy_loss.detach()),
                 "entropy": float((entropy.detach() * av).sum() / av.sum().clamp(min=1.0)),
