@@ -150,9 +150,10 @@ def report(experiment: str) -> None:
     if not runs.exists():
         print(f"{experiment}: no runs yet under {runs}")
         return
-    report_main([str(runs), "--out", str(RESULTS / experiment / "report"),
-                 "--paper-curves", str(REFERENCE / "paper_curves.csv"),
-                 "--paper-final", str(REFERENCE / "paper_final_returns.csv")])
+    rel = lambda p: os.path.relpath(p)  # noqa: E731  (the written report names paths as the user typed them)
+    report_main([rel(runs), "--out", rel(RESULTS / experiment / "report"),
+                 "--paper-curves", rel(REFERENCE / "paper_curves.csv"),
+                 "--paper-final", rel(REFERENCE / "paper_final_returns.csv")])
 
 
 def main(argv: list[str] | None = None) -> int:
