@@ -1,13 +1,13 @@
 # macmarl-train: ACAC on bp6 with the paper's hyperparameters unless told otherwise.
 # Precedence: schema <- algo <- env (the spec's per-env rows) <- tuning/<algo>_<env> (optional
-# per-pair rows) <- experiment preset <- logger <- command line.
+# per-pair rows) <- logger <- experiment preset (so `experiment=smoke` can switch wandb off) <- command line.
 defaults:
   - experiment_schema
   - algo: acac
   - env: bp6
   - optional tuning: ${algo}_${env}
-  - experiment: default
   - logger: offline
+  - experiment: default
   # --multirun jobs run in parallel on this machine (joblib, 2 jobs); hydra/launcher=slurm for a cluster.
   - override hydra/launcher: local
   - _self_

@@ -60,6 +60,11 @@ class MacroParallelEnv(ParallelEnv):
     def state_bounds(self) -> tuple[float | None, float | None]:
         return None, None
 
+    @property
+    def max_cycles(self) -> int:
+        """Micro-steps after which an episode is truncated."""
+        return self.core.max_cycles
+
     def observation_space(self, agent: str) -> spaces.Space:
         return self.observation_spaces[agent]
 
