@@ -62,8 +62,14 @@ class MacroParallelEnv(ParallelEnv):
 
     @property
     def max_cycles(self) -> int:
-        """Micro-steps after which an episode is truncated."""
+        """Micro-steps after which an episode is truncated (settable, as PettingZoo's tests do)."""
         return self.core.max_cycles
+
+    @max_cycles.setter
+    def max_cycles(self, value: int) -> None:
+        if int(value) < 1:
+            raise ValueError(f"max_cycles must be >= 1, got {value!r}")
+        self.core.max_cycles = int(value)
 
     def observation_space(self, agent: str) -> spaces.Space:
         return self.observation_spaces[agent]
