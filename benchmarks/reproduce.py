@@ -17,6 +17,7 @@ beside the results.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import platform
@@ -167,14 +168,20 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--cores", default=None, help="comma-separated CPUs to pin runs to (sets --jobs)")
     p.add_argument("--dry-run", action="store_true", help="print what would run")
     p.add_argument("--report-only", action="store_true", help="only (re)build the report")
+    p.add_argument("--tag", default=None,
+                   help="write to results/<experiment>_<tag>/ (for runs with extra overrides)")
     p.add_argument("overrides", nargs="*", default=[], help="extra macmarl-train overrides (recorded)")
-    args = p.parse_args(argv)
+    args = p.parse_intermixed_args(argv)
 
     if args.list or args.experiment is None:
         for e in EXPERIMENTS.values():
             print(f"{e.name:18s} {len(e.runs(e.seeds, None, None)):4d} runs  {e.description}")
         return 0
     exp = EXPERIMENTS[args.experiment]
+    if args.overrides and not args.tag:
+        p.error("extra overrides change the results: give them a --tag so they do not mix with the paper runs")
+    if args.tag:
+        exp = dataclasses.replace(exp, name=f"{exp.name}_{args.tag}")
     if args.report_only:
         report(exp.name)
         return 0
