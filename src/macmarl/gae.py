@@ -28,10 +28,14 @@ def _check_shapes(seg_reward: torch.Tensor, seg_len: torch.Tensor, values: torch
         raise ValueError(f"terminated must have shape {(E,)}, got {tuple(terminated.shape)}")
 
 
+def _is_last(valid: torch.Tensor) -> torch.Tensor:
+    """``[E, K]`` True at each episode's last real segment."""
+    return valid & ~torch.cat([valid[:, 1:], torch.zeros_like(valid[:, :1])], dim=1)
+
+
 def _continuation(valid: torch.Tensor, terminated: torch.Tensor) -> torch.Tensor:
     """``[E, K]`` 1 where the value after segment k is bootstrapped (0 only at a terminal last segment)."""
-    is_last = valid & ~torch.cat([valid[:, 1:], torch.zeros_like(valid[:, :1])], dim=1)
-    return (~(is_last & terminated[:, None])).to(torch.float64)
+    return (~(_is_last(valid) & terminated[:, None])).to(torch.float64)
 
 
 def segment_gae(
@@ -79,8 +83,7 @@ def segment_gae(
         adv[:, k] = running
     target = (adv + V[:, :-1]) * vf
     if faithful_last_target:
-        is_last = valid & ~torch.cat([valid[:, 1:], torch.zeros_like(valid[:, :1])], dim=1)
-        target = torch.where(is_last, adv, target)
+        target = torch.where(_is_last(valid), adv, target)
     return adv.to(out_dtype), target.to(out_dtype)
 
 
