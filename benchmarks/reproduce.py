@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import json
 import os
 import platform
@@ -110,6 +111,17 @@ def train_command(env: str, algo: str, seed: int, path: Path, state: str, extra:
     return cmd + extra
 
 
+@functools.cache
+def code_version() -> str:
+    """``git describe`` of the checkout that runs the experiment (``+dirty`` with local edits), or ``unknown``."""
+    try:
+        out = subprocess.run(["git", "describe", "--always", "--dirty=+dirty"], cwd=ROOT, capture_output=True,
+                             text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return out.stdout.strip() or "unknown"
+
+
 def machine_info() -> dict[str, object]:
     cpu = platform.processor()
     try:
@@ -122,7 +134,7 @@ def machine_info() -> dict[str, object]:
     import torch
 
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
-            "torch": torch.__version__, "platform": platform.platform()}
+            "torch": torch.__version__, "platform": platform.platform(), "code": code_version()}
 
 
 def launch(cmd: list[str], path: Path, log: Path, core: int | None) -> tuple[int, float]:
@@ -139,7 +151,7 @@ def launch(cmd: list[str], path: Path, log: Path, core: int | None) -> tuple[int
         rc = subprocess.call(argv, stdout=out, stderr=subprocess.STDOUT, cwd=ROOT, env=env)
     wall = time.perf_counter() - start
     with open(log, "a") as f:
-        f.write(json.dumps({"cmd": shlex.join(cmd), "rc": rc, "wall_s": round(wall, 1),
+        f.write(json.dumps({"cmd": shlex.join(cmd), "rc": rc, "wall_s": round(wall, 1), "code": code_version(),
                             "finished_at": time.strftime("%Y-%m-%d %H:%M:%S")}) + "\n")
     return rc, wall
 

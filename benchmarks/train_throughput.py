@@ -9,6 +9,7 @@ episodes at every collection).
 
     PYTHONPATH=src taskset -c 0 python benchmarks/train_throughput.py
     PYTHONPATH=src python benchmarks/train_throughput.py --env bp10 --iterations 200 --json
+    PYTHONPATH=src python benchmarks/train_throughput.py --env ovcA7 --threads 2   # both cores for one run
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from pathlib import Path
 DEFAULT_ENVS = ("bp10", "ovcA7")
 
 
-def measure(env: str, iterations: int, collection: str, warmup: int) -> dict[str, float]:
+def measure(env: str, iterations: int, collection: str, warmup: int, threads: int = 1) -> dict[str, float]:
     from hydra import compose, initialize_config_dir
 
     from macmarl.config import register_configs
@@ -32,7 +33,7 @@ def measure(env: str, iterations: int, collection: str, warmup: int) -> dict[str
 
     register_configs()
     overrides = [f"env={env}", "logger=disabled", "logger.progress=none", f"train.collection={collection}",
-                 "total_timesteps=1000000000000", "train.checkpoint_every=0"]
+                 "total_timesteps=1000000000000", "train.checkpoint_every=0", f"train.torch_threads={threads}"]
     with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
         warm = compose("config", overrides=overrides + [f"train.max_iterations={warmup}"])
         cfg = compose("config", overrides=overrides + [f"train.max_iterations={iterations}"])
@@ -43,7 +44,7 @@ def measure(env: str, iterations: int, collection: str, warmup: int) -> dict[str
         wall = time.perf_counter() - t0
     return {"micro_steps_per_s": res.env_steps / wall, "counted_steps_per_s": res.timesteps / wall,
             "wall_s": wall, "iterations": res.iterations, "env_steps": res.env_steps,
-            "counted_steps": res.timesteps}
+            "counted_steps": res.timesteps, "torch_threads": threads}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -52,6 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--iterations", type=int, default=150, help="training iterations to time")
     parser.add_argument("--warmup", type=int, default=6, help="untimed iterations run first")
     parser.add_argument("--collection", default="faithful", choices=("faithful", "continuous"))
+    parser.add_argument("--threads", type=int, default=1, help="torch threads of the run (train.torch_threads)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
     args = parser.parse_args(argv)
     import macmarl_envs
@@ -60,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [e for e in envs if e not in macmarl_envs.list_envs()]
     if unknown:
         parser.error(f"unknown env(s) {unknown}; known: {macmarl_envs.list_envs()}")
-    results = {env: measure(env, args.iterations, args.collection, args.warmup) for env in envs}
+    results = {env: measure(env, args.iterations, args.collection, args.warmup, args.threads) for env in envs}
     if args.json:
         print(json.dumps(results, indent=2))
     else:

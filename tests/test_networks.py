@@ -128,3 +128,31 @@ def test_popart_update_keeps_unnormalised_outputs():
     assert mu.item() == pytest.approx(100, rel=0.2) and sigma.item() > 10
     torch.testing.assert_close(pop.denormalize(pop(x)), before, atol=1e-3, rtol=1e-4)
     torch.testing.assert_close(pop.denormalize(pop.normalize(torch.tensor([5.0]))), torch.tensor([5.0]))
+
+
+@pytest.mark.parametrize("n_tokens", [1, 3, 6, 12])
+def test_attend_equals_scaled_dot_product_attention(n_tokens):
+    from macmarl.networks.attention import attend
+
+    torch.manual_seed(n_tokens)
+    q, k, v = (torch.randn(5, 2, n_tokens, 4, requires_grad=True) for _ in range(3))
+    ours = attend(q, k, v, 0.0)
+    ref = torch.nn.functional.scaled_dot_product_attention(q, k, v)
+    torch.testing.assert_close(ours, ref, atol=1e-6, rtol=1e-5)
+    g_ours = torch.autograd.grad(ours.square().sum(), (q, k, v))
+    g_ref = torch.autograd.grad(ref.square().sum(), (q, k, v))
+    for a, b in zip(g_ours, g_ref):
+        torch.testing.assert_close(a, b, atol=1e-5, rtol=1e-4)
+
+
+def test_attend_dropout_zeroes_attention_weights():
+    from macmarl.networks.attention import attend
+
+    torch.manual_seed(0)
+    q, k = torch.randn(2000, 1, 3, 4), torch.randn(2000, 1, 3, 4)
+    v = torch.eye(3).expand(2000, 1, 3, 3)  # the output row is the (dropped, rescaled) weight row
+    w = attend(q, k, v, 0.5)
+    assert 0.4 < float((w == 0).float().mean()) < 0.6
+    kept = w[w > 0]
+    full = torch.softmax((q @ k.transpose(-1, -2)) / 2.0, -1)
+    torch.testing.assert_close(kept, (2 * full)[w > 0])

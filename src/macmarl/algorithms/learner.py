@@ -10,19 +10,39 @@ disjoint and Adam is element-wise, so this equals one optimiser per actor.
 from __future__ import annotations
 
 import copy
+from types import SimpleNamespace
 from typing import Any
 
 import torch
+from omegaconf import DictConfig, OmegaConf
 
 from macmarl.algorithms.components import CRITICS, LOSSES, RETURN_TARGETS, lookup
 from macmarl.buffer import Batch
 from macmarl.networks.actor import StackedActor, mixed_log_probs
 
 
+def plain_config(cfg: Any) -> Any:
+    """A plain-attribute copy of an ``algo`` DictConfig: OmegaConf attribute access costs ~80 us,
+    and the update reads the config hundreds of times per iteration."""
+    if isinstance(cfg, DictConfig):
+        return SimpleNamespace(**OmegaConf.to_container(cfg, resolve=True))
+    return cfg
+
+
+def make_adam(params, lr: float) -> torch.optim.Adam:
+    """Adam with the fused CPU kernel where this torch has one (2.4+; ~2.5x faster step), else foreach."""
+    params = list(params)
+    try:
+        return torch.optim.Adam(params, lr=lr, fused=True)
+    except (RuntimeError, TypeError, ValueError):
+        return torch.optim.Adam(params, lr=lr, foreach=True)
+
+
 class ActorCriticLearner:
     """Actors, critic, target critic and their optimisers for one env shape."""
 
     def __init__(self, cfg: Any, n_agents: int, obs_dim: int, n_actions: int, max_len: int, gamma: float):
+        cfg = plain_config(cfg)
         if cfg.n_minibatch != 1:
             raise ValueError(f"algo.n_minibatch={cfg.n_minibatch}: only full-batch updates (1) are implemented")
         if cfg.n_epochs < 1:
@@ -38,8 +58,8 @@ class ActorCriticLearner:
         self.target_critic = copy.deepcopy(self.critic)
         self.return_target = lookup(RETURN_TARGETS, cfg.return_target, "algo.return_target")
         self.actor_loss = lookup(LOSSES, cfg.loss, "algo.loss")
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.a_lr, foreach=True)
-        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.c_lr, foreach=True)
+        self.actor_opt = make_adam(self.actor.parameters(), cfg.a_lr)
+        self.critic_opt = make_adam(self.critic.parameters(), cfg.c_lr)
 
     def sync_target(self) -> None:
         """Hard copy of the online critic (PopArt statistics included) into the target critic."""

@@ -13,6 +13,8 @@ import math
 import torch
 from torch import nn
 
+from macmarl.networks.gru_sequence import GRUSequence, gru_forward
+
 LEAKY_GAIN = nn.init.calculate_gain("leaky_relu")  # sqrt(2 / (1 + 0.01^2)), the reference's hidden gain
 
 
@@ -33,10 +35,11 @@ class _FastParams(nn.Module):
     _names: tuple[str, ...] = ()
 
     def tensors(self) -> tuple[torch.Tensor, ...]:
-        params = tuple(getattr(self, n) for n in self._names)
+        store = self._parameters  # direct dict reads: nn.Module.__getattr__ is slow on the collection path
+        params = tuple(store[n] for n in self._names)
         if torch.is_grad_enabled():
             return tuple(plain(p) for p in params)
-        key = tuple(p.data_ptr() for p in params)
+        key = tuple((id(p), p.data_ptr()) for p in params)
         cache = self.__dict__.get("_alias_cache")
         if cache is None or cache[0] != key:
             cache = (key, tuple(p.detach() for p in params))
@@ -108,18 +111,21 @@ class StackedGRU(_FastParams):
         return self._cell(gi[..., : 2 * self.hidden], gi[..., 2 * self.hidden:], h, b_hh, w_hh)
 
     def unroll(self, x: torch.Tensor, h0: torch.Tensor | None = None) -> torch.Tensor:
-        """``x [N, rows, T, d_in]`` from ``h0`` (zeros) -> outputs ``[N, rows, T, H]``."""
+        """``x [N, rows, T, d_in]`` from ``h0`` (zeros) -> outputs ``[N, rows, T, H]`` (a permuted view).
+
+        Same values as ``step`` applied ``T`` times; with gradients enabled the unroll is one
+        :class:`GRUSequence` node with a hand-written backward pass.
+        """
         N, R, T, _ = x.shape
-        H = self.hidden
         b_ih, w_ih, b_hh, w_hh = self.tensors()
         gi = torch.baddbmm(b_ih, x.reshape(N, R * T, -1), w_ih).reshape(N, R, T, -1)
-        gi_rz, gi_n = gi[..., : 2 * H].unbind(2), gi[..., 2 * H:].unbind(2)
-        h = x.new_zeros(N, R, H) if h0 is None else h0
-        outs = []
-        for t in range(T):
-            h = self._cell(gi_rz[t], gi_n[t], h, b_hh, w_hh)
-            outs.append(h)
-        return torch.stack(outs, dim=2)
+        gi = gi.permute(2, 0, 1, 3).contiguous()  # time-major: one contiguous block per step
+        h = x.new_zeros(N, R, self.hidden) if h0 is None else h0
+        if torch.is_grad_enabled() and (gi.requires_grad or h.requires_grad or w_hh.requires_grad):
+            out = GRUSequence.apply(gi, h, b_hh, w_hh)
+        else:
+            out = gru_forward(gi, h, b_hh, w_hh)[0]
+        return out.permute(1, 2, 0, 3)
 
 
 class StackedEncoder(nn.Module):
