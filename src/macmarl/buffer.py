@@ -24,6 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from macmarl import batch_kernels
+
 
 @dataclass
 class Episode:
@@ -162,63 +164,27 @@ class Batch:
         return int(self.seg_reward.shape[0])
 
 
-@dataclass
-class _EpisodeView:
-    points: np.ndarray
-    seg_reward: np.ndarray
-    seg_len: np.ndarray
-    terminated: bool
-    agent_starts: list[np.ndarray]
-    agent_ends: list[np.ndarray]
-
-
-def _discounted_group_sums(reward: np.ndarray, starts: np.ndarray, upto: int, gamma: float) -> np.ndarray:
-    """For consecutive groups beginning at ``starts`` (covering steps starts[0]..upto-1), sum gamma^(u-start) r_u."""
-    steps = np.arange(upto)
-    group = np.searchsorted(starts, steps, side="right") - 1
-    weights = gamma ** (steps - starts[group])
-    return np.bincount(group, weights=reward[:upto] * weights, minlength=starts.size)
-
-
-def _episode_view(ep: Episode, gamma: float) -> _EpisodeView:
-    T = ep.length
-    any_ready = ep.ready.any(axis=1)
-    any_ready[0] = True
-    points = np.flatnonzero(any_ready)
-    K = points.size - 1
-    seg_len = np.diff(points)
-    seg_reward = _discounted_group_sums(ep.reward, points[:-1], points[-1], gamma) if K > 0 else np.zeros(0)
-    # Termination inside a trailing partial segment is treated as non-terminal (spec 4.1).
-    terminated = bool(ep.terminated and any_ready[T])
-    starts, ends = [], []
-    for i in range(ep.ready.shape[1]):
-        own = np.flatnonzero(ep.ready[:, i])  # includes T when the last macro-action finished there
-        # Every own start followed by another own flag (at the latest T) is complete; the
-        # last flag is either T (the end marker) or an unfinished start: dropped either way.
-        starts.append(own[:-1])
-        ends.append(own[1:] - 1)
-    return _EpisodeView(points, seg_reward, seg_len, terminated, starts, ends)
-
-
 def build_batch(episodes: list[Episode], gamma: float, device: str | torch.device = "cpu") -> Batch:
     """Squeeze finished episodes into the padded decision-point tensors (see the module docstring)."""
     if not episodes:
         raise ValueError("build_batch needs at least one episode")
-    views = [_episode_view(ep, gamma) for ep in episodes]
-    keep = [j for j, v in enumerate(views) if v.seg_len.size > 0]
-    n_dropped = len(episodes) - len(keep)
-    if not keep:
+    lengths = np.array([ep.length for ep in episodes], np.int64)
+    row0 = np.concatenate([[0], np.cumsum(lengths + 1)])
+    step0 = np.concatenate([[0], np.cumsum(lengths)])
+    ready = np.concatenate([ep.ready for ep in episodes])
+    n_points, n_own = batch_kernels.layout(ready, row0)
+    keep = np.flatnonzero(n_points > 1)  # at least one complete joint segment
+    n_dropped = len(episodes) - keep.size
+    if not keep.size:
         raise ValueError("no episode has a complete joint segment; nothing to train on")
-    episodes = [episodes[j] for j in keep]
-    views = [views[j] for j in keep]
-    E = len(views)
+    E = keep.size
     N, D = episodes[0].obs.shape[1:]
-    P = max(v.points.size for v in views)
+    P = int(n_points[keep].max())
     K = P - 1
-    M = max(max(s.size for s in v.agent_starts) for v in views)
-    M = max(M, 1)
+    M = max(int(n_own[:, keep].max()), 1)
     has_mask = episodes[0].action_mask is not None
     A = episodes[0].action_mask.shape[-1] if has_mask else 0
+    mask = np.concatenate([ep.action_mask for ep in episodes]) if has_mask else np.zeros((1, N, 0), np.int8)
 
     point_obs = np.zeros((E, P, N, D), np.float32)
     point_start = np.zeros((E, P, N), bool)
@@ -237,36 +203,15 @@ def build_batch(episodes: list[Episode], gamma: float, device: str | torch.devic
     a_rew = np.zeros((N, E, M), np.float64)
     a_len = np.zeros((N, E, M), np.int64)
     a_valid = np.zeros((N, E, M), bool)
-    a_mask = np.zeros((N, E, M, A), bool) if has_mask else None
-    for e, (ep, v) in enumerate(zip(episodes, views)):
-        p = v.points
-        n_p, n_k = p.size, p.size - 1
-        point_obs[e, :n_p] = ep.obs[p]
-        point_start[e, :n_p] = ep.ready[p]
-        point_start[e, 0] = True
-        point_time[e, :n_p] = p + 1
-        point_valid[e, :n_p] = True
-        seg_reward[e, :n_k] = v.seg_reward
-        seg_len[e, :n_k] = v.seg_len
-        seg_start[e, :n_k] = p[:-1]
-        terminated[e] = v.terminated
-        for i in range(N):
-            s, end = v.agent_starts[i], v.agent_ends[i]
-            m = s.size
-            if m == 0:
-                continue
-            a_obs[i, e, :m] = ep.obs[s, i]
-            a_act[i, e, :m] = ep.actions[s, i]
-            a_time[i, e, :m] = s + 1
-            a_seg[i, e, :m] = np.searchsorted(p, s)
-            a_end_seg[i, e, :m] = np.searchsorted(p, end, side="right") - 1
-            a_end[i, e, :m] = end
-            a_rew[i, e, :m] = _discounted_group_sums(ep.reward, s, int(end[-1]) + 1, gamma)
-            a_len[i, e, :m] = end - s + 1
-            a_valid[i, e, :m] = True
-            if has_mask:
-                a_mask[i, e, :m] = ep.action_mask[s, i] > 0
-    if np.any(a_act[a_valid] < 0):
+    a_mask = np.zeros((N, E, M, A), bool)
+    consistent = batch_kernels.fill(
+        ready, np.concatenate([ep.obs for ep in episodes]).astype(np.float32, copy=False),
+        np.concatenate([ep.actions for ep in episodes]).astype(np.int64, copy=False),
+        np.concatenate([ep.reward for ep in episodes]).astype(np.float64, copy=False), mask,
+        np.array([ep.terminated for ep in episodes]), row0, step0, keep, float(gamma),
+        point_obs, point_start, point_time, point_valid, seg_reward, seg_len, seg_start, terminated,
+        a_obs, a_act, a_time, a_seg, a_end_seg, a_end, a_rew, a_len, a_valid, a_mask)
+    if not consistent:
         raise ValueError("a ready agent's recorded action is -1; the buffer was fed inconsistent ready flags")
 
     def t(x: np.ndarray) -> torch.Tensor:
@@ -278,5 +223,5 @@ def build_batch(episodes: list[Episode], gamma: float, device: str | torch.devic
         seg_start_step=t(seg_start), terminated=t(terminated),
         agent_obs=t(a_obs), agent_action=t(a_act), agent_time=t(a_time), agent_seg=t(a_seg),
         agent_end_seg=t(a_end_seg), agent_end_step=t(a_end), agent_reward=t(a_rew), agent_len=t(a_len),
-        agent_valid=t(a_valid), agent_mask=None if a_mask is None else t(a_mask), n_dropped=n_dropped,
+        agent_valid=t(a_valid), agent_mask=t(a_mask) if has_mask else None, n_dropped=n_dropped,
     )
