@@ -157,6 +157,8 @@ def launch(cmd: list[str], path: Path, log: Path, core: int | None) -> tuple[int
 
 
 def report(experiment: str) -> None:
+    if str(ROOT / "src") not in sys.path:  # the runs get it through PYTHONPATH; the report runs in this process
+        sys.path.insert(0, str(ROOT / "src"))
     from macmarl.report import main as report_main
 
     runs = RESULTS / experiment / "runs"
