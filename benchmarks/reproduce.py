@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import functools
 import json
 import os
 import platform
@@ -111,7 +110,6 @@ def train_command(env: str, algo: str, seed: int, path: Path, state: str, extra:
     return cmd + extra
 
 
-@functools.cache
 def code_version() -> str:
     """``git describe`` of the checkout that runs the experiment (``+dirty`` with local edits), or ``unknown``."""
     try:
@@ -146,12 +144,13 @@ def launch(cmd: list[str], path: Path, log: Path, core: int | None) -> tuple[int
     if core is not None:
         argv = ["taskset", "-c", str(core), *argv]
         cmd = ["taskset", "-c", str(core), *cmd]
+    code = code_version()  # the checkout the run's process imports
     start = time.perf_counter()
     with open(path / "train.log", "a") as out:
         rc = subprocess.call(argv, stdout=out, stderr=subprocess.STDOUT, cwd=ROOT, env=env)
     wall = time.perf_counter() - start
     with open(log, "a") as f:
-        f.write(json.dumps({"cmd": shlex.join(cmd), "rc": rc, "wall_s": round(wall, 1), "code": code_version(),
+        f.write(json.dumps({"cmd": shlex.join(cmd), "rc": rc, "wall_s": round(wall, 1), "code": code,
                             "finished_at": time.strftime("%Y-%m-%d %H:%M:%S")}) + "\n")
     return rc, wall
 

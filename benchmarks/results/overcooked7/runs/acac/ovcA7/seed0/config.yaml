@@ -65,5 +65,5 @@ experiment: paper
 seed: 0
 total_timesteps: 20000000
 run_dir: benchmarks/results/overcooked7/runs/acac/ovcA7/seed0
-resume: false
-overwrite: true
+resume: true
+overwrite: false
