@@ -163,9 +163,9 @@ def test_collection_step_is_bitwise_the_module_step(time_emb, layer_norm):
     torch.manual_seed(2)
     actor = StackedActor(3, 4, 5, (8, 8), 6, 50, time_emb=time_emb, layer_norm=layer_norm)
     obs, time, h = torch.randn(3, 7, 4), torch.randint(1, 50, (3, 7)), torch.randn(3, 7, 6)
-    logits_mod, h_mod = actor.step(obs, time, h)  # gradients on: the module path
+    logits_mod, h_mod = actor.step(obs, time, h)  # gradients on: parameter views
     with torch.no_grad():
-        logits_fast, h_fast = actor.step(obs, time, h)  # collection: the flattened path
+        logits_fast, h_fast = actor.step(obs, time, h)  # collection: cached detached aliases
         actor.out.weight.add_(1.0)  # an in-place update (optimiser, load_state_dict) is seen at once
         moved, _ = actor.step(obs, time, h)
     assert torch.equal(logits_fast, logits_mod) and torch.equal(h_fast, h_mod)

@@ -65,7 +65,7 @@ class StackedActor(nn.Module):
     def _inputs(self, obs: torch.Tensor, time: torch.Tensor, checked: bool = True) -> torch.Tensor:
         if self.time_emb is None:
             return obs
-        return torch.cat([obs, self.time_emb(time, checked)], dim=-1)
+        return torch.cat([obs, self.time_emb.forward(time, checked)], dim=-1)  # no hooks: the collection hot path
 
     def _head(self, y: torch.Tensor) -> torch.Tensor:
         y = torch.nn.functional.leaky_relu(self.fc3(y))
@@ -80,29 +80,9 @@ class StackedActor(nn.Module):
         """``obs [N, B, D]``, ``time [N, B]``, ``h [N, B, H]`` -> ``(logits [N, B, A], new h)``.
 
         The hot path: ``time`` must lie below ``max_len + 5`` (the runner's step counter does).
-        Without gradients (collection) it runs the same ops as the modules, flattened over
-        cached parameter aliases: the per-module call overhead was about half its time.
         """
-        if torch.is_grad_enabled():
-            h_new = self.encoder.step(self._inputs(obs, time, checked=False), h)
-            return self._head(h_new), h_new
-        return self._fast_step(obs, time, h)
-
-    def _fast_step(self, obs: torch.Tensor, time: torch.Tensor, h: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        enc, gru, act = self.encoder, self.encoder.gru, torch.nn.functional.leaky_relu
-        (b1, w1), (b2, w2), (b_ih, w_ih, b_hh, w_hh) = enc.fc1.tensors(), enc.fc2.tensors(), gru.tensors()
-        x = obs if self.time_emb is None else torch.cat([obs, self.time_emb.table[time]], dim=-1)
-        y = act(torch.baddbmm(b2, act(torch.baddbmm(b1, x, w1)), w2))
-        gi = torch.baddbmm(b_ih, y, w_ih)
-        H = self.hidden
-        h_new = gru._cell(gi[..., : 2 * H], gi[..., 2 * H:], h, b_hh, w_hh)
-        b3, w3 = self.fc3.tensors()
-        y = act(torch.baddbmm(b3, h_new, w3))
-        if self.norm is not None:
-            ln_b, ln_w = self.norm.tensors()
-            y = torch.addcmul(ln_b, torch.nn.functional.layer_norm(y, y.shape[-1:], eps=self.norm.eps), ln_w)
-        b_out, w_out = self.out.tensors()
-        return torch.baddbmm(b_out, y, w_out), h_new
+        h_new = self.encoder.step(self._inputs(obs, time, checked=False), h)
+        return self._head(h_new), h_new
 
     def sequence(self, obs: torch.Tensor, time: torch.Tensor) -> torch.Tensor:
         """Each agent's own macro-observation sequence ``[N, E, M, D]`` -> logits ``[N, E, M, A]``."""

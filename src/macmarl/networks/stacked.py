@@ -34,6 +34,11 @@ class _FastParams(nn.Module):
 
     _names: tuple[str, ...] = ()
 
+    def __call__(self, *args: torch.Tensor) -> torch.Tensor:
+        # Straight to forward: nn.Module.__call__'s hook handling was about half the cost of a
+        # collection step (a dozen tiny layers per micro-step). Stacked layers take no hooks.
+        return self.forward(*args)
+
     def tensors(self) -> tuple[torch.Tensor, ...]:
         store = self._parameters  # direct dict reads: nn.Module.__getattr__ is slow on the collection path
         params = tuple(store[n] for n in self._names)
