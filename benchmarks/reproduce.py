@@ -3,7 +3,8 @@
 Each experiment is a grid of (env, algorithm, seed) runs of ``macmarl-train experiment=paper``.
 Runs live in ``benchmarks/results/<experiment>/runs/<algo>/<env>/seed<k>/``; a finished run is
 skipped, an interrupted one resumes from its checkpoint, so the same command can be re-run to
-add seeds or to continue after a crash. After the runs, ``macmarl-report`` aggregates the
+add seeds or to continue after a crash. Ctrl-C stops every running run at the end of its
+iteration with a checkpoint and starts no new one. After the runs, ``macmarl-report`` aggregates the
 directory with the paper's curves and final returns (``benchmarks/reference/``) into
 ``benchmarks/results/<experiment>/report/``. Every command and the machine are recorded
 beside the results.
@@ -25,6 +26,7 @@ import queue
 import shlex
 import subprocess
 import sys
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -33,6 +35,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 REFERENCE = ROOT / "benchmarks" / "reference"
+INTERRUPTED = 130  # a run stopped by Ctrl-C exits 130 (SIGTERM: 143) after writing its checkpoint
+INTERRUPTED_CODES = (130, 143)
 
 BP = ("bp6", "bp8", "bp10")
 BP_MICRO = ("bp6_micro", "bp8_micro", "bp10_micro")
@@ -110,14 +114,25 @@ def train_command(env: str, algo: str, seed: int, path: Path, state: str, extra:
     return cmd + extra
 
 
+CODE_PATHS = ("src", "conf", "benchmarks/*.py", "pyproject.toml")  # what a run imports or reads
+
+
 def code_version() -> str:
-    """``git describe`` of the checkout that runs the experiment (``+dirty`` with local edits), or ``unknown``."""
+    """``git describe`` of the code a run imports, ``+dirty`` if that code has local edits, or ``unknown``.
+
+    Results written into ``benchmarks/results/`` during a sweep do not count as edits.
+    """
     try:
-        out = subprocess.run(["git", "describe", "--always", "--dirty=+dirty"], cwd=ROOT, capture_output=True,
-                             text=True, timeout=10)
+        described = subprocess.run(["git", "describe", "--always"], cwd=ROOT, capture_output=True,
+                                   text=True, timeout=10)
+        edits = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", *CODE_PATHS],
+                               cwd=ROOT, capture_output=True, text=True, timeout=10)
     except (OSError, subprocess.SubprocessError):
         return "unknown"
-    return out.stdout.strip() or "unknown"
+    version = described.stdout.strip()
+    if not version or described.returncode != 0:
+        return "unknown"
+    return version + ("+dirty" if edits.stdout.strip() else "")
 
 
 def machine_info() -> dict[str, object]:
@@ -225,20 +240,35 @@ def main(argv: list[str] | None = None) -> int:
     for core in cores:  # one core per concurrent run
         free_cores.put(core)
 
+    stopping = threading.Event()  # Ctrl-C: the runs checkpoint and stop, and no new one starts
+
     def work(item: tuple[Path, list[str]]) -> int:
         path, cmd = item
         core = free_cores.get()
         try:
+            if stopping.is_set():
+                return INTERRUPTED
             rc, wall = launch(cmd, path, log, core)
         finally:
             free_cores.put(core)
+        if rc in INTERRUPTED_CODES:
+            stopping.set()
         print(f"[{'ok' if rc == 0 else f'rc={rc}'}] {path} in {wall:.0f} s", flush=True)
         return rc
 
     with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        failures = sum(rc != 0 for rc in pool.map(work, todo))
+        futures = [pool.submit(work, item) for item in todo]
+        try:
+            codes = [f.result() for f in futures]
+        except KeyboardInterrupt:  # the children got the same SIGINT and are checkpointing
+            stopping.set()
+            print("interrupted: waiting for the running runs to checkpoint; run the same command to resume",
+                  flush=True)
+            codes = [f.result() for f in futures]
     report(exp.name)
-    return 1 if failures else 0
+    if stopping.is_set():
+        return INTERRUPTED
+    return 1 if any(rc != 0 for rc in codes) else 0
 
 
 if __name__ == "__main__":

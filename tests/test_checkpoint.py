@@ -1,11 +1,16 @@
 """Checkpoints: a killed-and-resumed run ends with the same metrics.csv as an uninterrupted one;
-corrupt or mismatched checkpoints and existing run directories are refused."""
+so does one stopped by Ctrl-C/SIGTERM; corrupt or mismatched checkpoints and existing run
+directories are refused."""
 
 import csv
+import json
+import os
+import signal
 
 import pytest
 
 from macmarl.checkpoint import CheckpointError
+from macmarl.interrupt import StopOnSignal, TrainingInterrupted
 from macmarl.trainer import SimulatedKill, run_training
 from train_config_helpers import TINY, compose_config
 from train_toy_env import ToyMacroCore
@@ -82,3 +87,76 @@ def test_finished_run_without_checkpoint_is_not_touched(tmp_path):
     with pytest.raises(FileExistsError, match="finished"):
         run_training(compose_config(over + ["resume=true"]), tmp_path / "r", make_core=make_toy)
     assert (tmp_path / "r" / "metrics.csv").exists()
+
+
+class SignalAtStep(ToyMacroCore):
+    """Sends ``signum`` to this process at its ``at``-th step call (as Ctrl-C or ``kill`` would)."""
+
+    def __init__(self, num_envs, signum, at):
+        super().__init__(num_envs=num_envs, max_cycles=20)
+        self.signum, self.at, self.calls = signum, at, 0
+
+    def step(self, actions):
+        self.calls += 1
+        if self.calls == self.at:
+            os.kill(os.getpid(), self.signum)
+        return super().step(actions)
+
+
+@pytest.fixture
+def default_signal_handling():
+    """Python's own SIGINT/SIGTERM handling, whatever the test runner set up."""
+    original = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    yield
+    for sig, handler in original.items():
+        signal.signal(sig, handler)
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_signal_stops_at_iteration_end_with_checkpoint_and_resumes_exactly(tmp_path, signum,
+                                                                          default_signal_handling):
+    over = TINY + ["train.max_iterations=12", "train.checkpoint_every=100"]
+    full = run_training(compose_config(over), tmp_path / "full", make_core=make_toy)
+    cores = []
+
+    def make_signalling(num_envs):
+        cores.append(SignalAtStep(num_envs, signum, at=150))
+        return cores[-1]
+
+    before = signal.getsignal(signum)
+    with pytest.raises(TrainingInterrupted, match=f"stopped by {signal.Signals(signum).name}") as stop:
+        run_training(compose_config(over), tmp_path / "stopped", make_core=make_signalling)
+    assert stop.value.exit_code == 128 + signum
+    assert signal.getsignal(signum) is before  # handlers put back
+    status = json.loads((tmp_path / "stopped" / "status.json").read_text())
+    assert status["status"] == "interrupted" and "resume=true" in status["error"]
+    assert cores[0].calls > 150  # the iteration in progress was finished, not abandoned
+    kept = _rows(tmp_path / "stopped" / "metrics.csv")
+    assert 0 < len(kept) < 6  # stopped early, yet without waiting for a periodic checkpoint
+    resumed = run_training(compose_config(over + ["resume=true"]), tmp_path / "stopped", make_core=make_toy)
+    assert resumed.iterations == full.iterations == 12
+    assert _rows(tmp_path / "full" / "metrics.csv") == _rows(tmp_path / "stopped" / "metrics.csv")
+
+
+def test_second_signal_takes_its_usual_effect(default_signal_handling):
+    with StopOnSignal() as stop:
+        assert signal.getsignal(signal.SIGINT) is not signal.default_int_handler
+        os.kill(os.getpid(), signal.SIGINT)
+        assert stop.requested and stop.signum == signal.SIGINT
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGINT)
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_signals_handled_or_ignored_by_someone_else_are_left_alone(default_signal_handling):
+    def theirs(signum, frame):  # e.g. submitit's SIGTERM handler in a Slurm job
+        pass
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, theirs)
+    with StopOnSignal():
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+        assert signal.getsignal(signal.SIGTERM) is theirs

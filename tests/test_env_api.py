@@ -220,3 +220,11 @@ def test_unknown_env_name_is_helpful():
         macmarl_envs.make("bp10x")
     with pytest.raises(ValueError, match="Known envs: .*bp6"):
         macmarl_envs.make_vec("nope", num_envs=2)
+
+
+def test_unknown_env_option_names_env_and_option():
+    with pytest.raises(TypeError, match=r"env 'bp6' takes no option 'seed' \(seeding is reset\(seed=\.\.\.\)"):
+        macmarl_envs.make_vec("bp6", 2, seed=0)
+    with pytest.raises(TypeError, match=r"'max_cycle': did you mean 'max_cycles'\?.*options are: .*map_type"):
+        macmarl_envs.make("ovcA7", max_cycle=3)
+    assert macmarl_envs.make("ovcA7", max_cycles=3).max_cycles == 3

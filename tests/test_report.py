@@ -186,6 +186,8 @@ def test_failed_and_unfinished_runs_are_named_and_counted(bp6_sweep: Path, tmp_p
     (hydra_only / "config.yaml").write_text("env:\n  name: bp6\nalgo:\n  name: mac_niacc\nseed: 6\n")
     broken = write_run(bp6_sweep, "mac_niacc", "bp6", 7, [1.0, 2.0])
     (broken / "status.json").write_text('{"status": "fini')  # cut off mid-write
+    write_run(bp6_sweep, "mac_niacc", "bp6", 8, [1.0, 2.0], status="interrupted",
+              error="stopped by SIGTERM at 800 timesteps; a checkpoint was written, resume=true continues the run")
 
     result = report.build_report(bp6_sweep, out_dir=tmp_path / "out")
     by_name = {run.name: run for run in result.runs}
@@ -195,16 +197,17 @@ def test_failed_and_unfinished_runs_are_named_and_counted(bp6_sweep: Path, tmp_p
         "mac_niacc/bp6/seed5": "running",
         "mac_niacc/bp6/seed6": "no-status",
         "mac_niacc/bp6/seed7": "broken",
+        "mac_niacc/bp6/seed8": "interrupted",
     }
     assert {name: by_name[name].status for name in expected} == expected
-    assert len(result.unfinished) == 5
+    assert len(result.unfinished) == 6
     text, markdown = result.text(), (tmp_path / "out" / "final_returns.md").read_text()
     for name in expected:
         assert name in text and name in markdown
-    assert "RuntimeError: NaN in loss" in text
-    assert "5 did not finish" in text
+    assert "RuntimeError: NaN in loss" in text and "stopped by SIGTERM at 800 timesteps" in text
+    assert "6 did not finish" in text
     niacc = next(row for row in result.rows if row["algorithm"] == "mac_niacc")
-    assert niacc["seeds"] == 3 and niacc["runs_not_used"] == 5  # only the finished seeds 0-2
+    assert niacc["seeds"] == 3 and niacc["runs_not_used"] == 6  # only the finished seeds 0-2
     assert niacc["final_mean"] == pytest.approx(260.0)
     runs_csv = (tmp_path / "out" / "runs.csv").read_text()
     assert "mac_niacc/bp6/seed3,bp6,mac_niacc,3,failed" in runs_csv

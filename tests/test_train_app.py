@@ -1,10 +1,12 @@
 """The Hydra app: typed config (bad keys/types fail naming them), group precedence, presets,
-the run directory outputs, and ``python -m macmarl.train`` end to end."""
+the run directory outputs, and ``python -m macmarl.train`` end to end (also stopped by Ctrl-C)."""
 
 import json
 import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -89,3 +91,32 @@ def test_module_entry_point_runs_smoke(tmp_path):
     assert out.returncode == 0, out.stderr[-2000:]
     assert json.loads((tmp_path / "cli" / "status.json").read_text())["status"] == "finished"
     assert read_metrics(tmp_path / "cli" / "metrics.csv")
+
+
+def test_sigint_to_the_cli_checkpoints_exits_130_and_resume_continues(tmp_path):
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"), WANDB_MODE="disabled")
+    run_dir = tmp_path / "cli"
+    argv = [sys.executable, "-m", "macmarl.train", "experiment=smoke", f"run_dir={run_dir}",
+            f"hydra.run.dir={tmp_path / 'hydra'}", "total_timesteps=100000000", "train.checkpoint_every=100000"]
+    # Python ignores SIGINT in a child whose parent ignores it; give the child the usual Ctrl-C.
+    proc = subprocess.Popen(argv, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        deadline = time.monotonic() + 240
+        while not (run_dir / "metrics.csv").exists() or not read_metrics(run_dir / "metrics.csv"):
+            assert proc.poll() is None and time.monotonic() < deadline, proc.stdout.read()[-2000:]
+            time.sleep(0.2)
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, out[-2000:]
+    status = json.loads((run_dir / "status.json").read_text())
+    assert status["status"] == "interrupted" and status["timesteps"] > 0
+    assert "stopped by SIGINT" in out
+    rows = len(read_metrics(run_dir / "metrics.csv"))
+    done = subprocess.run(argv[:-2] + [f"total_timesteps={status['timesteps'] + 400}", "resume=true"],
+                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert json.loads((run_dir / "status.json").read_text())["status"] == "finished"
+    assert len(read_metrics(run_dir / "metrics.csv")) > rows

@@ -6,12 +6,16 @@ Examples::
     macmarl-train env=bp10 algo=acac seed=3 total_timesteps=500000
     macmarl-train experiment=smoke logger=disabled
     macmarl-train env=bp10 seed=3 resume=true       # continue a killed run in its directory
+
+Ctrl-C (or SIGTERM) stops a run at the end of its current iteration with a checkpoint, so
+``resume=true`` continues with nothing lost; a second Ctrl-C stops it at once.
     macmarl-train -m env=bp6,bp8,bp10 seed=0,1,2,3,4
 """
 
 from __future__ import annotations
 
 import logging
+import sys
 from pathlib import Path
 
 import hydra
@@ -46,10 +50,15 @@ def run_dir_of(cfg: DictConfig) -> Path:
 
 @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> float:
+    from macmarl.interrupt import TrainingInterrupted
     from macmarl.trainer import run_training
 
     logging.getLogger("macmarl").setLevel(logging.INFO)
-    result = run_training(cfg, run_dir_of(cfg))
+    try:
+        result = run_training(cfg, run_dir_of(cfg))
+    except TrainingInterrupted as stop:
+        logging.getLogger("macmarl").warning("%s: %s", run_dir_of(cfg), stop)
+        sys.exit(stop.exit_code)
     logging.getLogger("macmarl").info(
         "finished %s: %d iterations, %d timesteps, %.1f s, final eval return %.3f",
         result.run_dir, result.iterations, result.timesteps, result.wall_s, result.final_return)

@@ -22,6 +22,7 @@ from omegaconf import DictConfig, OmegaConf
 from macmarl.algorithms import build_learner
 from macmarl.buffer import build_batch
 from macmarl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from macmarl.interrupt import StopOnSignal, TrainingInterrupted
 from macmarl.metrics import MetricsCSV, Progress, WandbLogger, write_status
 from macmarl.runner import Runner
 from macmarl_envs.core import VecEnvCore
@@ -119,6 +120,10 @@ def run_training(cfg: DictConfig, run_dir: str | Path, make_core: Callable[[int]
         return _train(cfg, run_dir, resume, make_core or default_core_factory(cfg), kill_after_iterations)
     except SimulatedKill:
         raise
+    except TrainingInterrupted as exc:
+        write_status(run_dir, "interrupted", env_name, algo_name, seed, exc.timesteps,
+                     _last_status(run_dir).get("wall_s", 0.0), str(exc))
+        raise
     except BaseException as exc:
         last = _last_status(run_dir)
         write_status(run_dir, "failed", env_name, algo_name, seed, last.get("timesteps", 0), last.get("wall_s", 0.0),
@@ -185,6 +190,7 @@ def _train(cfg: DictConfig, run_dir: Path, resume: bool, make_core: Callable[[in
         })
 
     max_it = int(tc.max_iterations)
+    stop = StopOnSignal().install()
     try:
         while counters["timesteps"] < int(cfg.total_timesteps) and (max_it <= 0 or counters["iteration"] < max_it):
             eps = linear_schedule(counters["epi_count"], ac.eps_start, ac.eps_end, ac.eps_stable_at)
@@ -220,8 +226,12 @@ def _train(cfg: DictConfig, run_dir: Path, resume: bool, make_core: Callable[[in
                 save()
             if kill_after is not None and counters["iteration"] >= kill_after:
                 raise SimulatedKill(f"simulated kill after iteration {counters['iteration']}")
+            if stop.requested:
+                save()
+                raise TrainingInterrupted(stop.signum, counters["timesteps"])
         save()
     finally:
+        stop.restore()
         metrics.close()
         progress.close()
         wandb.close()

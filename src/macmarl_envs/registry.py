@@ -9,6 +9,7 @@ one for the batched core (``make_vec``) and one for the PettingZoo view (``make`
 from __future__ import annotations
 
 import difflib
+import inspect
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -65,12 +66,44 @@ def list_envs() -> list[str]:
 def make(name: str, **kwargs: Any):
     """A PettingZoo ``ParallelEnv`` for ``name`` (e.g. ``"bp10"``, ``"ovcA7"``)."""
     entry = get_entry(name)
-    merged = {**entry.kwargs, "max_cycles": entry.max_cycles, **kwargs}
-    return entry.parallel_factory(**merged)
+    return _build(entry, entry.parallel_factory, {"max_cycles": entry.max_cycles, **kwargs})
 
 
 def make_vec(name: str, num_envs: int = 1, **kwargs: Any) -> VecEnvCore:
     """The batched core of ``name`` with ``num_envs`` copies (auto-reset on by default)."""
     entry = get_entry(name)
-    merged = {**entry.kwargs, "max_cycles": entry.max_cycles, **kwargs}
-    return entry.vec_factory(num_envs=num_envs, **merged)
+    return _build(
+        entry, entry.vec_factory, {"num_envs": num_envs, "max_cycles": entry.max_cycles, **kwargs}
+    )
+
+
+def _build(entry: EnvEntry, factory: Callable[..., Any], kwargs: dict[str, Any]) -> Any:
+    """Call ``factory`` with the entry's fixed options plus ``kwargs``, naming any unknown option."""
+    check_options(entry.name, factory, kwargs)
+    return factory(**{**entry.kwargs, **kwargs})
+
+
+def check_options(env_name: str, factory: Callable[..., Any], kwargs: dict[str, Any]) -> None:
+    """Raise a ``TypeError`` naming the env, each option ``factory`` does not take, and the valid ones."""
+    try:
+        params = inspect.signature(factory).parameters
+    except (TypeError, ValueError):  # a builtin or C factory: let the call itself complain
+        return
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
+        return
+    accepted = [n for n, p in params.items() if p.kind is not inspect.Parameter.VAR_POSITIONAL]
+    unknown = [key for key in kwargs if key not in params]
+    if not unknown:
+        return
+    hints = []
+    if "seed" in unknown:
+        hints.append("seeding is reset(seed=...), not a constructor option")
+    for key in unknown:
+        close = difflib.get_close_matches(key, accepted, n=1)
+        if close:
+            hints.append(f"{key!r}: did you mean {close[0]!r}?")
+    hint = f" ({'; '.join(hints)})" if hints else ""
+    raise TypeError(
+        f"env {env_name!r} takes no option {', '.join(map(repr, unknown))}{hint}; "
+        f"its options are: {', '.join(accepted)}"
+    )

@@ -8,6 +8,7 @@ silently. Every run gets one of these statuses:
 
 * ``finished``: ``status.json`` says so (the only status whose curve enters the table);
 * ``failed``: ``status.json`` says so (its ``error`` is kept);
+* ``interrupted``: stopped by Ctrl-C/SIGTERM after a checkpoint (``resume=true`` continues it);
 * ``running``: ``status.json`` says so and a file of the run changed recently;
 * ``stale``: says ``running`` but nothing changed for ``stale_after_s`` (probably killed);
 * ``no-status``: no ``status.json`` (died before the trainer started, or not a trainer run);
@@ -40,7 +41,7 @@ TIMESTEPS = "timesteps"
 RETURN_MEAN = "eval/return_mean"
 DEFAULT_STALE_AFTER_S = 3600.0
 
-KNOWN_STATUSES = ("running", "finished", "failed")
+KNOWN_STATUSES = ("running", "finished", "failed", "interrupted")
 # Never used, not even with include_unfinished: no trustworthy identity or data.
 UNUSABLE_STATUSES = ("broken", "unidentified", "duplicate")
 
@@ -205,7 +206,7 @@ def _read_status(path: Path) -> tuple[str, str, dict[str, Any]]:
     reported = payload.get("status")
     if reported not in KNOWN_STATUSES:
         return "broken", f"status.json has unknown status {reported!r}", identity
-    detail = str(payload.get("error") or "no error message recorded") if reported == "failed" else ""
+    detail = str(payload.get("error") or "no error message recorded") if reported in ("failed", "interrupted") else ""
     return str(reported), detail, identity
 
 
