@@ -280,6 +280,32 @@ def test_png_written_with_and_without_paper_lines(bp6_sweep: Path, tmp_path: Pat
     assert plot_curves([], tmp_path / "none.png") is None and not (tmp_path / "none.png").exists()
 
 
+def test_unfinished_run_is_set_beside_the_paper_over_the_same_window(tmp_path: Path) -> None:
+    # Paper seeds: 0 rises linearly 0 -> 100 over 0..1000 steps, 1 is flat at 50, 2 ends at 300 steps.
+    paper = tmp_path / "paper_curves.csv"
+    paper.write_text("env,algorithm,seed,timesteps,eval_return\n"
+                     "bp6,acac,0,0,0\nbp6,acac,0,1000,100\nbp6,acac,1,0,50\nbp6,acac,1,1000,50\n"
+                     "bp6,acac,2,0,0\nbp6,acac,2,300,10\n")
+    sweep = tmp_path / "sweep"
+    # 40 evaluations at 10, 20, ... 400 steps; the last 5% are 2 points at 390 and 400 steps.
+    write_run(sweep, "acac", "bp6", 0, [float(i) for i in range(40)], status="interrupted",
+              error="stopped by SIGTERM", timesteps=[10.0 * (i + 1) for i in range(40)])
+    write_run(sweep, "acac", "bp6", 1, [1.0, 2.0], status="failed", error="boom")
+    result = report.build_report(sweep, out_dir=tmp_path / "out", paper_curves=paper)
+    assert result.rows[0]["seeds"] == 0  # neither run is in the table
+    by_run = {c.run.name: c for c in result.partial}
+    stopped = by_run["acac/bp6/seed0"]
+    assert stopped.window == (390.0, 400.0) and stopped.ours == pytest.approx(38.5)
+    assert sorted(stopped.paper) == pytest.approx([39.5, 50.0]) and stopped.paper_seeds_short == 1
+    assert stopped.paper_mean == pytest.approx(44.75) and stopped.paper_se == pytest.approx(5.25)
+    line = stopped.describe(with_paper=True)
+    assert "acac/bp6/seed0 (interrupted, 0.00M of 0.001M timesteps): ours 38.50 vs paper 44.75 ± 5.25" in line
+    assert "1 paper seeds end earlier" in line
+    assert "Unfinished runs beside the paper" in (tmp_path / "out" / "final_returns.md").read_text()
+    # Without finished runs the figure still shows the unfinished curves.
+    assert (tmp_path / "out" / "learning_curves.png").read_bytes()[:4] == b"\x89PNG"
+
+
 # ----------------------------------------------------------------------------- paper columns
 
 

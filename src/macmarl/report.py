@@ -13,6 +13,9 @@ writes to ``--out`` (default ``<sweep dir>/report``):
 * ``runs.csv``: every run found, with its status and final return.
 
 Failed and unfinished runs are named (and counted) in the printed summary and the Markdown.
+An unfinished run with evaluations (say a long run interrupted before its budget) stays out of
+the table but is set beside the paper's seeds at the timesteps it reached
+(:mod:`macmarl.reporting.partial`) and drawn dotted in the figure.
 The functions below are importable for scripts (``benchmarks/reproduce.py``).
 """
 
@@ -28,6 +31,7 @@ from typing import Sequence
 
 from macmarl.reporting.curves import DEFAULT_GRID_POINTS
 from macmarl.reporting.paper import load_paper_curves, load_paper_finals
+from macmarl.reporting.partial import PartialComparison, compare_unfinished
 from macmarl.reporting.plots import plot_curves
 from macmarl.reporting.runs import DEFAULT_STALE_AFTER_S, Run, load_runs
 from macmarl.reporting.stats import aggregate, final_return, final_returns, natural_key
@@ -49,6 +53,8 @@ class Report:
     include_unfinished: bool
     last_frac: float
     n_boot: int = 2000
+    partial: list[PartialComparison] = field(default_factory=list)
+    with_paper_curves: bool = False
     files: dict[str, Path] = field(default_factory=dict)
 
     @property
@@ -82,6 +88,9 @@ class Report:
             f"IQM 95% CI = percentile bootstrap over seeds ({self.n_boot} resamples, seeded per cell)",
             "curves: each seed interpolated linearly onto a common timesteps grid over the range all "
             "seeds cover, then mean and SE (an assumption: the paper's plotting code is unknown)",
+            *(["unfinished run = mean of its last evaluations as above, where it stands; paper = each "
+               "paper seed's curve interpolated at those evaluations' timesteps, averaged; dotted in the "
+               "figure"] if self.partial else []),
         ]
 
     def sections(self) -> list[tuple[str, list[str]]]:
@@ -90,6 +99,9 @@ class Report:
         if self.unfinished:
             title = f"Runs that did not finish ({len(self.unfinished)} of {len(self.runs)}; not in the table unless marked)"
             sections.append((title, self.unfinished_lines()))
+        if self.partial:
+            sections.append(("Unfinished runs beside the paper at the same timesteps",
+                             [p.describe(self.with_paper_curves) for p in self.partial]))
         if self.note_lines():
             sections.append(("Notes", self.note_lines()))
         sections.append(("Method", self.method_lines()))
@@ -146,7 +158,9 @@ def build_report(
     summaries = aggregate(finals, n_boot=n_boot, seed=bootstrap_seed)
     not_used = Counter(run.key for run in runs if run.stands_for_seed and not run.usable(include_unfinished))
     rows = table_rows(summaries, not_used=not_used, paper_finals=finals_reference)
-    report = Report(sweep_dir, runs, rows, finals_reference is not None, include_unfinished, last_frac, n_boot)
+    partial = [] if include_unfinished else compare_unfinished(runs, curves_reference, last_frac)
+    report = Report(sweep_dir, runs, rows, finals_reference is not None, include_unfinished, last_frac, n_boot,
+                    partial, curves_reference is not None)
 
     out = Path(out_dir) if out_dir is not None else sweep_dir / "report"
     out.mkdir(parents=True, exist_ok=True)

@@ -7,6 +7,7 @@ The pieces, one job each:
 * :mod:`~macmarl.reporting.stats`: final returns, mean / SE / IQM with bootstrap CI, solved counts;
 * :mod:`~macmarl.reporting.paper`: the paper's reference CSVs and the name mapping to ours;
 * :mod:`~macmarl.reporting.curves`: per-seed curves onto a common timesteps grid;
+* :mod:`~macmarl.reporting.partial`: unfinished runs beside the paper at the timesteps they reached;
 * :mod:`~macmarl.reporting.plots`: the learning-curve PNG;
 * :mod:`~macmarl.reporting.tables`: the final-returns table as text, CSV and Markdown.
 

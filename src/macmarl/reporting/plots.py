@@ -1,7 +1,8 @@
 """The learning-curve figure of a sweep: one panel per env, one line per algorithm.
 
 Our curves are solid lines (mean over seeds) with a shaded band of one standard error; the
-paper's, when given, are dashed lines of the same colour. Colours follow the algorithm, the
+paper's, when given, are dashed lines of the same colour. Runs that have not finished (and so
+are not in the table) are dotted, so a long run stopped early is still seen beside the paper. Colours follow the algorithm, the
 same in every panel. Rendering uses matplotlib's Agg backend (no display needed).
 """
 
@@ -15,7 +16,7 @@ import numpy as np
 
 from macmarl.reporting.curves import DEFAULT_GRID_POINTS, mean_curve
 from macmarl.reporting.paper import paper_key
-from macmarl.reporting.runs import Run
+from macmarl.reporting.runs import UNUSABLE_STATUSES, Run
 from macmarl.reporting.stats import natural_key
 
 PaperCurves = Mapping[tuple[str, str], Mapping[int, tuple[np.ndarray, np.ndarray]]]
@@ -36,13 +37,17 @@ def plot_curves(
     import matplotlib.pyplot as plt
 
     by_cell: dict[tuple[str, str], list[tuple[np.ndarray, np.ndarray]]] = {}
+    unfinished: dict[tuple[str, str], list[tuple[np.ndarray, np.ndarray]]] = {}
     for run in runs:
         if run.usable(include_unfinished):
             by_cell.setdefault(run.key, []).append((run.timesteps, run.returns))
-    if not by_cell:
+        elif run.n_evals and run.status not in UNUSABLE_STATUSES:
+            unfinished.setdefault(run.key, []).append((run.timesteps, run.returns))
+    if not by_cell and not unfinished:
         return None
-    envs = sorted({env for env, _ in by_cell}, key=natural_key)
-    algos = sorted({algo for _, algo in by_cell}, key=natural_key)
+    cells = set(by_cell) | set(unfinished)
+    envs = sorted({env for env, _ in cells}, key=natural_key)
+    algos = sorted({algo for _, algo in cells}, key=natural_key)
     palette = plt.get_cmap("tab10" if len(algos) <= 10 else "tab20")
     colours = {algo: palette(i % palette.N) for i, algo in enumerate(algos)}
 
@@ -51,10 +56,14 @@ def plot_curves(
     fig, axes = plt.subplots(nrows, ncols, figsize=(5.0 * ncols, 3.6 * nrows), squeeze=False)
     for ax, env in zip(axes.flat, envs):
         for algo in algos:
-            if (env, algo) not in by_cell:
+            if (env, algo) not in cells:
                 continue
-            ours = mean_curve(by_cell[(env, algo)], grid_points)
             colour = colours[algo]
+            ours = mean_curve(by_cell[(env, algo)], grid_points) if (env, algo) in by_cell else None
+            partial = unfinished.get((env, algo), [])
+            for i, (t, y) in enumerate(partial):  # each unfinished seed on its own
+                label = f"{algo} (unfinished, n={len(partial)})" if i == 0 else None
+                ax.plot(t, y, color=colour, lw=1.0, ls=":", label=label)
             if ours is not None:
                 label = f"{algo} (n={ours.n_seeds})"
                 marker = "o" if len(ours.timesteps) == 1 else None  # a lone point would be invisible
@@ -74,7 +83,9 @@ def plot_curves(
     for ax in list(axes.flat)[len(envs) :]:
         ax.set_visible(False)
     caption = "solid: mean over seeds, shaded: standard error"
-    fig.suptitle(caption + ("; dashed: paper" if paper_curves else ""), fontsize="small")
+    caption += "; dashed: paper" if paper_curves else ""
+    caption += "; dotted: unfinished runs (not in the table)" if unfinished else ""
+    fig.suptitle(caption, fontsize="small")
     fig.tight_layout()
     out_path = Path(out_path)
     out_path.parent.mkdir(parents=True, exist_ok=True)

@@ -50,9 +50,13 @@ def final_return(returns: Iterable[float], last_frac: float = 0.05) -> float:
     values = np.asarray(returns if isinstance(returns, np.ndarray) else list(returns), dtype=np.float64)
     if values.ndim != 1 or len(values) == 0:
         raise ValueError("final_return needs a non-empty 1-D sequence of evaluation returns")
+    return float(values[-window_size(len(values), last_frac):].mean())
+
+
+def window_size(n_evals: int, last_frac: float = 0.05) -> int:
+    """How many of ``n_evals`` evaluations the final return averages: ``ceil(last_frac * n)``, >= 1."""
     # The small epsilon keeps 5% of 100 evaluations at 5 despite 0.05 * 100 = 5.000000000000001.
-    count = max(1, math.ceil(last_frac * len(values) - 1e-9))
-    return float(values[-count:].mean())
+    return max(1, math.ceil(last_frac * n_evals - 1e-9))
 
 
 def final_returns(
