@@ -70,3 +70,24 @@ def test_code_version_ignores_results_but_not_code_edits(reproduce, tmp_path, mo
     monkeypatch.setattr(reproduce, "ROOT", tmp_path / "plain")
     (tmp_path / "plain").mkdir()
     assert reproduce.code_version() == "unknown"
+
+
+def test_an_interrupted_run_stops_the_sweep(reproduce, tmp_path, monkeypatch):
+    launched = []
+
+    def fake_launch(cmd, path, log, core):
+        launched.append(path)
+        return (130 if len(launched) == 1 else 0), 0.1  # the first run is stopped by Ctrl-C
+
+    monkeypatch.setattr(reproduce, "RESULTS", tmp_path / "results")
+    monkeypatch.setattr(reproduce, "ROOT", tmp_path)
+    monkeypatch.setattr(reproduce, "launch", fake_launch)
+    monkeypatch.setattr(reproduce, "report", lambda name: None)
+    monkeypatch.setattr(reproduce, "machine_info", lambda: {})
+    code = reproduce.main(["boxpushing", "--envs", "bp6", "--algos", "acac", "--seeds", "0,1,2"])
+    assert code == reproduce.INTERRUPTED and len(launched) == 1
+
+    launched.clear()
+    monkeypatch.setattr(reproduce, "launch", lambda cmd, path, log, core: (launched.append(path), (0, 0.1))[1])
+    assert reproduce.main(["boxpushing", "--envs", "bp6", "--algos", "acac", "--seeds", "0,1,2"]) == 0
+    assert len(launched) == 3
