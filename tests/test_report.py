@@ -210,7 +210,7 @@ def test_failed_and_unfinished_runs_are_named_and_counted(bp6_sweep: Path, tmp_p
     assert niacc["seeds"] == 3 and niacc["runs_not_used"] == 6  # only the finished seeds 0-2
     assert niacc["final_mean"] == pytest.approx(260.0)
     runs_csv = (tmp_path / "out" / "runs.csv").read_text()
-    assert "mac_niacc/bp6/seed3,bp6,mac_niacc,3,failed" in runs_csv
+    assert "mac_niacc/bp6/seed3,bp6,mac_niacc,3,failed,2,2.0,200,1.0,RuntimeError" in runs_csv  # ..., timesteps, wall
 
 
 def test_include_unfinished_uses_runs_with_evaluations(bp6_sweep: Path, tmp_path: Path) -> None:

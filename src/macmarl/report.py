@@ -10,7 +10,7 @@ writes to ``--out`` (default ``<sweep dir>/report``):
   seeds solved, and the paper's mean ± SE when ``--paper-final`` is given;
 * ``learning_curves.png``: one panel per env, one line per algorithm, the paper's dashed
   when ``--paper-curves`` is given;
-* ``runs.csv``: every run found, with its status and final return.
+* ``runs.csv``: every run found, with its status, final return, timesteps reached and wall time.
 
 Failed and unfinished runs are named (and counted) in the printed summary and the Markdown.
 An unfinished run with evaluations (say a long run interrupted before its budget) stays out of
@@ -39,7 +39,9 @@ from macmarl.reporting.tables import render_markdown, render_text, table_rows, w
 
 __all__ = ["Report", "aggregate", "build_report", "final_returns", "load_runs", "main", "plot_curves"]
 
-RUN_COLUMNS = ("name", "env", "algorithm", "seed", "status", "evaluations", "final_return", "detail")
+WALL_S = "time/wall_s"
+RUN_COLUMNS = ("name", "env", "algorithm", "seed", "status", "evaluations", "final_return", "timesteps", "wall_s",
+               "detail")
 
 
 @dataclass
@@ -130,8 +132,11 @@ def _write_runs_csv(runs: Sequence[Run], path: Path, last_frac: float) -> Path:
         writer.writerow(RUN_COLUMNS)
         for run in runs:
             final = final_return(run.returns, last_frac) if run.n_evals else ""
+            reached = int(run.timesteps[-1]) if run.n_evals else ""
+            wall = run.metrics.get(WALL_S, ())
+            wall_s = round(float(wall[-1]), 1) if len(wall) else ""  # at the last evaluation
             writer.writerow([run.name, run.env or "", run.algo or "", "" if run.seed is None else run.seed,
-                             run.status, run.n_evals, final, run.detail])
+                             run.status, run.n_evals, final, reached, wall_s, run.detail])
     return path
 
 
