@@ -120,3 +120,14 @@ def test_sigint_to_the_cli_checkpoints_exits_130_and_resume_continues(tmp_path):
     assert done.returncode == 0, done.stderr[-2000:]
     assert json.loads((run_dir / "status.json").read_text())["status"] == "finished"
     assert len(read_metrics(run_dir / "metrics.csv")) > rows
+
+
+def test_progress_lines_give_the_time_left_at_the_pace_since_start(monkeypatch):
+    from macmarl import metrics
+
+    clock = iter([100.0, 700.0, 700.0, 700.0])  # created at t=100 s, then asked 10 minutes later
+    monkeypatch.setattr(metrics.time, "monotonic", lambda: next(clock))
+    progress = metrics.Progress("lines", total=10_000, initial=2_000, label="x")  # resumed at 2,000
+    assert progress.eta(4_000) == "30m"  # 2,000 steps in 10 min; 6,000 left
+    assert progress.eta(2_100) == "13h10m"  # 100 steps in 10 min; 7,900 left
+    assert progress.eta(2_000) == "?"  # no progress yet

@@ -8,6 +8,7 @@ import json
 import logging
 import os
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -80,6 +81,7 @@ class Progress:
     def __init__(self, mode: str, total: int, initial: int, label: str):
         self.mode = mode if mode != "auto" else ("bar" if sys.stderr.isatty() else "lines")
         self.label = label
+        self.total, self.initial, self._start = int(total), int(initial), time.monotonic()
         self._bar = None
         if self.mode == "bar":
             from tqdm import tqdm
@@ -92,9 +94,18 @@ class Progress:
             self._bar.n = min(int(row["timesteps"]), self._bar.total)
             self._bar.set_postfix(ret=f"{ret:.2f}", sps=f"{row['time/sps']:.0f}", refresh=True)
         elif self.mode == "lines":
-            log.info("%s it %d timesteps %d return %.3f (disc %.3f) eps %.3f sps %.0f", self.label,
-                     row["iteration"], row["timesteps"], ret, row["eval/disc_return_mean"], row["charts/epsilon"],
-                     row["time/sps"])
+            log.info("%s it %d timesteps %d/%d return %.3f (disc %.3f) eps %.3f sps %.0f eta %s", self.label,
+                     row["iteration"], row["timesteps"], self.total, ret, row["eval/disc_return_mean"],
+                     row["charts/epsilon"], row["time/sps"], self.eta(int(row["timesteps"])))
+
+    def eta(self, timesteps: int) -> str:
+        """Time left at this process's pace so far (a resumed run counts from its resume), as ``1h02m``."""
+        done, elapsed = timesteps - self.initial, time.monotonic() - self._start
+        if done <= 0 or elapsed <= 0:
+            return "?"
+        left_s = max(0, self.total - timesteps) * elapsed / done
+        hours, minutes = divmod(int(round(left_s / 60)), 60)
+        return f"{hours}h{minutes:02d}m" if hours else f"{minutes}m"
 
     def close(self) -> None:
         if self._bar is not None:
