@@ -9,6 +9,7 @@ same in every panel. Rendering uses matplotlib's Agg backend (no display needed)
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 from typing import Iterable, Mapping
 
@@ -85,8 +86,9 @@ def plot_curves(
     caption = "solid: mean over seeds, shaded: standard error"
     caption += "; dashed: paper" if paper_curves else ""
     caption += "; dotted: unfinished runs (not in the table)" if unfinished else ""
-    fig.suptitle(caption, fontsize="small")
-    fig.tight_layout()
+    lines = textwrap.wrap(caption, width=70 * ncols)  # one narrow panel: the caption on two lines
+    fig.suptitle("\n".join(lines), fontsize="small")
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - 0.04 * len(lines) / nrows))
     out_path = Path(out_path)
     out_path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out_path, dpi=110)
