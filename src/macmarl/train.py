@@ -6,10 +6,10 @@ Examples::
     macmarl-train env=bp10 algo=acac seed=3 total_timesteps=500000
     macmarl-train experiment=smoke logger=disabled
     macmarl-train env=bp10 seed=3 resume=true       # continue a killed run in its directory
+    macmarl-train -m env=bp6,bp8,bp10 seed=0,1,2,3,4
 
 Ctrl-C (or SIGTERM) stops a run at the end of its current iteration with a checkpoint, so
 ``resume=true`` continues with nothing lost; a second Ctrl-C stops it at once.
-    macmarl-train -m env=bp6,bp8,bp10 seed=0,1,2,3,4
 """
 
 from __future__ import annotations

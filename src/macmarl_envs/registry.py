@@ -79,11 +79,11 @@ def make_vec(name: str, num_envs: int = 1, **kwargs: Any) -> VecEnvCore:
 
 def _build(entry: EnvEntry, factory: Callable[..., Any], kwargs: dict[str, Any]) -> Any:
     """Call ``factory`` with the entry's fixed options plus ``kwargs``, naming any unknown option."""
-    check_options(entry.name, factory, kwargs)
+    _check_options(entry.name, factory, kwargs)
     return factory(**{**entry.kwargs, **kwargs})
 
 
-def check_options(env_name: str, factory: Callable[..., Any], kwargs: dict[str, Any]) -> None:
+def _check_options(env_name: str, factory: Callable[..., Any], kwargs: dict[str, Any]) -> None:
     """Raise a ``TypeError`` naming the env, each option ``factory`` does not take, and the valid ones."""
     try:
         params = inspect.signature(factory).parameters

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Mapping
 
 import numpy as np
 
@@ -18,6 +19,8 @@ from macmarl.reporting.csvio import read_columns
 # Micro-env algorithms whose paper name is not simply "<algo>_micro".
 _MICRO_NAMES = {"mac_niacc": "niacc_micro", "mac_iaicc": "iaicc_micro", "mappo": "mappo"}
 MICRO_SUFFIX = "_micro"
+# {(env, algorithm): {seed: (timesteps, eval_return)}}, as load_paper_curves returns it.
+PaperCurves = Mapping[tuple[str, str], Mapping[int, tuple[np.ndarray, np.ndarray]]]
 
 
 def paper_key(env: str, algo: str) -> tuple[str, str]:

@@ -11,15 +11,13 @@ whose curve does not reach the window are left out (and counted).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Iterable, Mapping
+from typing import Iterable
 
 import numpy as np
 
-from macmarl.reporting.paper import paper_key
-from macmarl.reporting.runs import UNUSABLE_STATUSES, Run
+from macmarl.reporting.paper import PaperCurves, paper_key
+from macmarl.reporting.runs import Run
 from macmarl.reporting.stats import final_return, window_size
-
-PaperCurves = Mapping[tuple[str, str], Mapping[int, tuple[np.ndarray, np.ndarray]]]
 
 
 @dataclass(frozen=True)
@@ -61,7 +59,7 @@ def compare_unfinished(runs: Iterable[Run], paper_curves: PaperCurves | None,
     """A comparison for every unfinished run that has evaluations and an identity."""
     out = []
     for run in runs:
-        if run.finished or run.status in UNUSABLE_STATUSES or not run.n_evals:
+        if not run.unfinished_with_curve:
             continue
         count = window_size(run.n_evals, last_frac)
         steps = np.asarray(run.timesteps[-count:], dtype=np.float64)

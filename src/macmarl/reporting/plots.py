@@ -2,8 +2,8 @@
 
 Our curves are solid lines (mean over seeds) with a shaded band of one standard error; the
 paper's, when given, are dashed lines of the same colour. Runs that have not finished (and so
-are not in the table) are dotted, so a long run stopped early is still seen beside the paper. Colours follow the algorithm, the
-same in every panel. Rendering uses matplotlib's Agg backend (no display needed).
+are not in the table) are dotted, so a long run stopped early is still seen beside the paper.
+Colours follow the algorithm, the same in every panel. Rendering uses matplotlib's Agg backend (no display needed).
 """
 
 from __future__ import annotations
@@ -11,16 +11,14 @@ from __future__ import annotations
 import math
 import textwrap
 from pathlib import Path
-from typing import Iterable, Mapping
+from typing import Iterable
 
 import numpy as np
 
 from macmarl.reporting.curves import DEFAULT_GRID_POINTS, mean_curve
-from macmarl.reporting.paper import paper_key
-from macmarl.reporting.runs import UNUSABLE_STATUSES, Run
+from macmarl.reporting.paper import PaperCurves, paper_key
+from macmarl.reporting.runs import Run
 from macmarl.reporting.stats import natural_key
-
-PaperCurves = Mapping[tuple[str, str], Mapping[int, tuple[np.ndarray, np.ndarray]]]
 
 
 def plot_curves(
@@ -42,7 +40,7 @@ def plot_curves(
     for run in runs:
         if run.usable(include_unfinished):
             by_cell.setdefault(run.key, []).append((run.timesteps, run.returns))
-        elif run.n_evals and run.status not in UNUSABLE_STATUSES:
+        elif run.unfinished_with_curve:
             unfinished.setdefault(run.key, []).append((run.timesteps, run.returns))
     if not by_cell and not unfinished:
         return None

@@ -86,6 +86,11 @@ class Run:
         """False for a run that belongs to no (env, algo, seed) cell: unidentified or superseded."""
         return self.status not in ("unidentified", "duplicate")
 
+    @property
+    def unfinished_with_curve(self) -> bool:
+        """Not finished, but identified and with evaluations: comparable where it stands."""
+        return not self.finished and self.status not in UNUSABLE_STATUSES and self.n_evals > 0
+
     def usable(self, include_unfinished: bool = False) -> bool:
         """Whether this run's curve enters the table and the plot."""
         if self.status in UNUSABLE_STATUSES or not self.n_evals:
@@ -206,7 +211,8 @@ def _read_status(path: Path) -> tuple[str, str, dict[str, Any]]:
     reported = payload.get("status")
     if reported not in KNOWN_STATUSES:
         return "broken", f"status.json has unknown status {reported!r}", identity
-    detail = str(payload.get("error") or "no error message recorded") if reported in ("failed", "interrupted") else ""
+    has_error = reported in ("failed", "interrupted")
+    detail = str(payload.get("error") or "no error message recorded") if has_error else ""
     return str(reported), detail, identity
 
 
