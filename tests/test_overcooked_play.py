@@ -141,7 +141,7 @@ def test_spec_a3_large_ingredients_start_chopped():
     rewards = [e[0][3] for e in log if e]
     assert pytest.approx(9.9) in rewards  # the refreshed A is genuinely unchopped: +10 on the third chop
     assert ends["deliver"][1][2] == pytest.approx(-5.1)
-    fixed = macmarl_envs.make("ovcA11_N6", fix_large_chopped_start=True)
+    fixed = macmarl_envs.make("ovcA11_N6", unchopped_start=True)
     fixed.reset(seed=0)
     assert not fixed.core.kitchen.chopped.any()
 

@@ -45,7 +45,7 @@ legacy ``RandomState(seed + b)`` per copy instead and then reproduces them exact
 
 Constructor options: ``family``, ``map_type``, ``rand``, ``micro``, ``layout``, ``task=6``
 (small recipe), ``rewards`` (dict overriding the four reward entries),
-``fix_large_chopped_start`` (fixes Q1), ``legacy_rand``, ``max_cycles``, ``render_mode`` (``"ansi"``: the map,
+``unchopped_start`` (Large: no Q1, the paper's setting), ``legacy_rand``, ``max_cycles``, ``render_mode`` (``"ansi"``: the map,
 one character per cell; ``"rgb_array"``; ``"human"`` prints the map).
 
 Quirks of the reference, all kept (spec section 13):

@@ -33,8 +33,8 @@ class OvercookedCore(VecEnvCore):
     generator; ``micro`` gives primitive actions (small family only). ``layout`` (ASCII rows)
     replaces the default map for every episode; ``reset(options={"layout": rows})`` for one
     episode. ``task`` picks the small-family recipe (6 = lettuce-onion-tomato salad);
-    ``rewards`` overrides entries of :data:`DEFAULT_REWARDS`; ``fix_large_chopped_start=True``
-    fixes quirk Q1 (large ingredients then start genuinely unchopped). ``legacy_rand=True``
+    ``rewards`` overrides entries of :data:`DEFAULT_REWARDS`; ``unchopped_start=True`` makes the
+    Large maps' ingredients start genuinely unchopped (no quirk Q1), as the paper's Large runs did. ``legacy_rand=True``
     draws -Rand layouts from a private legacy ``RandomState(seed + b)`` per copy instead of the
     copy's generator, which reproduces the reference's layouts exactly (spec 12).
     """
@@ -51,7 +51,7 @@ class OvercookedCore(VecEnvCore):
         layout: Sequence[str] | str | None = None,
         task: int = 6,
         rewards: Mapping[str, float] | None = None,
-        fix_large_chopped_start: bool = False,
+        unchopped_start: bool = False,
         legacy_rand: bool = False,
     ):
         if family not in FAMILIES:
@@ -71,7 +71,7 @@ class OvercookedCore(VecEnvCore):
         self.task = int(task)
         self.legacy_rand = bool(legacy_rand)
         self._legacy: list[LegacyDraws] = []
-        self.start_chopped = fam.large and not fix_large_chopped_start
+        self.start_chopped = fam.large and not unchopped_start
         self.name = env_name(family, map_type, rand, micro)
         self.n_agents = fam.n_agents
         self.obs_dim = fam.obs_dim

@@ -31,7 +31,7 @@ class OvercookedEnv(MacroParallelEnv):
         layout: Sequence[str] | str | None = None,
         task: int = 6,
         rewards: Mapping[str, float] | None = None,
-        fix_large_chopped_start: bool = False,
+        unchopped_start: bool = False,
         legacy_rand: bool = False,
     ):
         core = OvercookedCore(
@@ -45,7 +45,7 @@ class OvercookedEnv(MacroParallelEnv):
             layout=layout,
             task=task,
             rewards=rewards,
-            fix_large_chopped_start=fix_large_chopped_start,
+            unchopped_start=unchopped_start,
             legacy_rand=legacy_rand,
         )
         super().__init__(core, render_mode=render_mode)
