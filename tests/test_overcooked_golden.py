@@ -1,11 +1,14 @@
 """Golden replay of the reference Overcooked trajectories, through the batched core and the ParallelEnv.
 
-Every episode of every file in ``tests/data/golden/overcooked/`` (copied from
-``shared/golden/overcooked``) is started from its recorded layout and driven by the recorded
-joint macro-actions. Observations (golden cast to float32), rewards (float64, exact),
-terminations, ready flags, ``cur_macro`` and the executed primitives must match at every
-step; the batched core is also checked against the recorded internal state (positions,
-holdings, chop progress, plate contents, knives).
+Every episode of every file in ``tests/data/golden/overcooked/`` (random macro-actions, copied
+from ``shared/golden/overcooked``) and ``tests/data/golden/overcooked/scripted/`` (scripted
+Large plans that deliver the dish, some after farming chop rewards through wrong deliveries;
+recorded by ``benchmarks/diagnostics/record_overcooked_golden.py``) is started from its
+recorded layout and driven by the recorded joint macro-actions. Observations (golden cast to
+float32), rewards (float64, exact), terminations, ready flags, ``cur_macro`` and the executed
+primitives must match at every step; the batched core is also checked against the recorded
+internal state (positions, holdings, chop progress, plate contents, knives, the delivered
+plate). The ``*_unchopped`` files start without quirk Q1 and replay with ``unchopped_start=True``.
 """
 
 from __future__ import annotations
@@ -23,12 +26,19 @@ from macmarl_envs.overcooked.layouts import layout_from_codes
 
 GOLDEN_DIR = Path(__file__).parent / "data" / "golden" / "overcooked"
 GOLDEN_FILES = sorted(p.name.removesuffix(".json.gz") for p in GOLDEN_DIR.glob("*.json.gz"))
+SCRIPTED_FILES = sorted(f"scripted/{p.name.removesuffix('.json.gz')}" for p in GOLDEN_DIR.glob("scripted/*.json.gz"))
+LARGE = [f"ovc{m}{r}11_N6" for m in "ABC" for r in ("", "R")]
 
 
 @lru_cache(maxsize=None)
 def golden(name: str) -> dict:
     with gzip.open(GOLDEN_DIR / f"{name}.json.gz", "rt") as fh:
         return json.load(fh)
+
+
+def env_options(name: str) -> dict:
+    """Constructor options of the env a golden file replays through."""
+    return {"unchopped_start": True} if name.endswith("_unchopped") else {}
 
 
 def episode_rows(core, episode: dict) -> tuple[str, ...]:
@@ -86,7 +96,9 @@ def internal_state(core, b: int) -> dict:
         items.append({"kind": "knife", "name": "knife", "x": int(pos[e, 0]), "y": int(pos[e, 1]),
                       "holding": describe_held(core, b, int(S.knife_holds[b, k]))})
     d = fam.delivery
-    items.append({"kind": "delivery", "name": "delivery", "x": int(pos[d, 0]), "y": int(pos[d, 1]), "holding": None})
+    delivered = [p for p in range(fam.n_plates) if (pos[fam.plate0 + p] == pos[d]).all()]  # only a correct dish stays
+    items.append({"kind": "delivery", "name": "delivery", "x": int(pos[d, 0]), "y": int(pos[d, 1]),
+                  "holding": describe_held(core, b, fam.plate0 + delivered[0]) if delivered else None})
     return {"agents": agents, "items": items}
 
 
@@ -103,12 +115,37 @@ def sorted_contents(state: dict) -> dict:
     return fix(state)
 
 
-@pytest.mark.parametrize("name", GOLDEN_FILES)
-def test_golden_replay_batched_core(name: str):
+def test_every_large_map_has_scripted_deliveries_with_and_without_q1():
+    assert set(SCRIPTED_FILES) == {f"scripted/{n}{u}" for n in LARGE for u in ("", "_unchopped")}
+    for name in SCRIPTED_FILES:
+        data = golden(name)
+        assert data["env_name"] == name.removeprefix("scripted/").removesuffix("_unchopped")
+        kinds = [e["policy"] for e in data["episodes"]]
+        assert len(kinds) == 3 and all(e["terminated"] for e in data["episodes"])
+        assert "scripted:farm-plate" in kinds and "scripted:direct" in kinds
+
+
+@pytest.mark.parametrize("name", LARGE)
+def test_scripted_returns_follow_the_spec(name: str):
+    """Spec 14: the direct dish earns 200 - 0.1 T with Q1 (no chop reward) and 260 - 0.1 T without;
+    farm-plate wastes a 3-ingredient plate (-5, those three are chopped again), farm-food one ingredient."""
+    for unchopped in (False, True):
+        for e in golden(f"scripted/{name}{'_unchopped' if unchopped else ''}")["episodes"]:
+            chops, wrong = {
+                "scripted:direct": (6, 0) if unchopped else (0, 0),
+                "scripted:farm-plate": (3 + 6, 1) if unchopped else (3, 1),
+                "scripted:farm-food": (6, 1) if unchopped else (1, 1),
+            }[e["policy"]]
+            assert e["steps"][-1]["done"] and e["steps"][-1]["reward"][0] >= 199.9 - 1e-9
+            assert sum(s["reward"][0] <= -5.1 + 1e-9 for s in e["steps"]) == wrong
+            assert e["ret"] == pytest.approx(200 + 10 * chops - 5 * wrong - 0.1 * e["length"], abs=1e-9)
+
+
+def replay_batched(name: str) -> None:
     data = golden(name)
     episodes = data["episodes"]
     B = len(episodes)
-    core = macmarl_envs.make_vec(name, num_envs=B, autoreset=False)
+    core = macmarl_envs.make_vec(data["env_name"], num_envs=B, autoreset=False, **env_options(name))
     assert core.obs_dim == data["obs_dim"] and core.max_cycles == data["max_steps"]
     assert list(core.action_names) == [n.replace("delivery", "deliver") for n in data["macro_action_names"]]
     core.reset(seed=0)
@@ -118,31 +155,37 @@ def test_golden_replay_batched_core(name: str):
         assert core.kitchen.init[b].tolist() == order and order[-core.n_agents :] == episode["layout"]["agents"]
         np.testing.assert_array_equal(core._obs[b], golden_obs(episode["obs0"]))
     assert core.ready.all() and all(all(e["ready0"]) for e in episodes)
-    length = episodes[0]["length"]
-    assert all(e["length"] == length and not e["terminated"] for e in episodes)  # lockstep replay
     returns = np.zeros(B)
-    for t in range(length):
-        steps = [e["steps"][t] for e in episodes]
-        assert core.ready.tolist() == [s["ready"] for s in steps], f"t={t + 1}"
-        res = core.step(np.array([s["actions"] for s in steps], dtype=np.int64))
-        for b, s in enumerate(steps):
+    for t in range(max(e["length"] for e in episodes)):
+        live = [b for b, e in enumerate(episodes) if t < e["length"]]  # copies whose episode ended idle
+        actions = np.zeros((B, core.n_agents), dtype=np.int64)
+        for b in live:
+            step = episodes[b]["steps"][t]
+            assert core.ready[b].tolist() == step["ready"], f"{name} episode {b} t={t + 1}"
+            actions[b] = step["actions"]
+        res = core.step(actions)
+        for b in live:
+            s = episodes[b]["steps"][t]
             where = f"{name} episode {b} t={s['t']}"
             assert res.reward[b] == s["reward"][0], where
             assert bool(res.terminated[b]) == s["done"], where
+            assert bool(res.truncated[b]) == (not s["done"] and s["t"] == data["max_steps"]), where
             assert res.final_ready[b].tolist() == s["mac_done"], where
             assert res.cur_macro[b].tolist() == s["cur_mac"], where
             assert core.kitchen.primitive[b].tolist() == s["prim"], where
             np.testing.assert_array_equal(res.final_obs[b], golden_obs(s["obs"]), err_msg=where)
             assert internal_state(core, b) == sorted_contents(s["state"]), where
-        returns += res.reward
-    assert res.truncated.all()
+            returns[b] += res.reward[b]
+        ended = [b for b in live if res.done[b]]
+        if ended:  # an ended copy is reset before the batch steps on (it then only stays)
+            core.reset_envs(ended, options={"layout": episode_rows(core, episodes[ended[0]])})
     np.testing.assert_array_equal(returns, [e["ret"] for e in episodes])
 
 
-@pytest.mark.parametrize("name", GOLDEN_FILES)
-def test_golden_replay_parallel_env(name: str):
-    env = macmarl_envs.make(name)
-    for episode in golden(name)["episodes"]:
+def replay_parallel_env(name: str) -> None:
+    data = golden(name)
+    env = macmarl_envs.make(data["env_name"], **env_options(name))
+    for episode in data["episodes"]:
         obs, infos = env.reset(seed=0, options={"layout": episode_rows(env.core, episode)})
         np.testing.assert_array_equal(np.stack([obs[a] for a in env.possible_agents]), golden_obs(episode["obs0"]))
         assert [infos[a]["macro_ready"] for a in env.possible_agents] == episode["ready0"]
@@ -160,5 +203,16 @@ def test_golden_replay_parallel_env(name: str):
             stacked = np.stack([obs[a] for a in env.possible_agents])
             np.testing.assert_array_equal(stacked, golden_obs(s["obs"]), err_msg=where)
             total += rewards["agent_0"]
-        assert all(truncs.values()) and not env.agents
+        ended = terms if episode["terminated"] else truncs
+        assert all(ended.values()) and not env.agents
         assert total == episode["ret"]
+
+
+@pytest.mark.parametrize("name", GOLDEN_FILES + SCRIPTED_FILES)
+def test_golden_replay_batched_core(name: str):
+    replay_batched(name)
+
+
+@pytest.mark.parametrize("name", GOLDEN_FILES + SCRIPTED_FILES)
+def test_golden_replay_parallel_env(name: str):
+    replay_parallel_env(name)

@@ -11,33 +11,25 @@ import numpy as np
 import pytest
 
 import macmarl_envs
+from macmarl_envs.overcooked.scripts import PLAN_A as SCRIPT_A
+from macmarl_envs.overcooked.scripts import PLAN_BC as SCRIPT_BC
+from macmarl_envs.overcooked.scripts import ScriptedTeam
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def play(name: str, queues, max_steps: int | None = None, **kwargs):
-    """Each agent runs its own queue of macro-actions, taking the next one whenever it is
-    ready (then stay). An entry ending in ``*`` is repeated until the agent holds something
-    (a wait for an item another agent is bringing). Returns (env, log, return, T, delivered);
-    ``log[t]`` lists (agent, macro name, position) of the macro-actions that ended at step t+1."""
+    """Plays the agents' queues of macro-actions (:class:`ScriptedTeam`). Returns (env, log,
+    return, T, delivered); ``log[t]`` lists (agent, macro name, position) of the macro-actions
+    that ended at step t+1."""
     env = macmarl_envs.make(name, **kwargs)
     names = env.core.action_names
-    index = {n: i for i, n in enumerate(names)}
-    queues = [list(q) for q in queues]
-    _, infos = env.reset(seed=0)
+    team = ScriptedTeam(env, queues)
+    obs, infos = env.reset(seed=0)
     log, total, t = [], 0.0, 0
     a0 = env.core.family.agent0
     while env.agents and (max_steps is None or t < max_steps):
-        actions = {}
-        for i, agent in enumerate(env.agents):
-            if not infos[agent]["macro_ready"]:
-                continue
-            q = queues[i]
-            if q and q[0].endswith("*") and env.core.kitchen.holding[0, i] >= 0:
-                q.pop(0)
-            macro = (q[0] if q[0].endswith("*") else q.pop(0)) if q else "stay"
-            actions[agent] = index[macro.rstrip("*")]
-        _, rewards, terms, _, infos = env.step(actions)
+        obs, rewards, terms, _, infos = env.step(team.act(obs, infos))
         t += 1
         total += rewards["agent_0"]
         pos = env.core.kitchen.pos[0]
@@ -46,22 +38,6 @@ def play(name: str, queues, max_steps: int | None = None, **kwargs):
         if terms["agent_0"]:
             return env, log, total, t, True
     return env, log, total, t, False
-
-
-SCRIPT_A = [
-    ["get lettuce", "go to knife 1", "chop", "down", "down", "down", "right"],
-    ["get plate 1", "go to knife 2", "go to knife 1", "stay", "stay", "stay", "go to knife 2", "deliver"],
-    ["get tomato", "go to knife 2", "chop", "get onion", "go to knife 2", "chop", "down", "down"],
-]
-# Maps B and C: agent 2 passes everything over the wall ("go to counter"), agent 0 cooks alone.
-SCRIPT_BC = [
-    ["get tomato*", "go to knife 1", "chop", "get lettuce*", "go to knife 2", "chop", "get plate 1*",
-     "go to knife 1", "go to knife 2", "go to knife 1", "get onion*", "go to knife 2", "chop", "get onion",
-     "go to knife 1", "deliver"],
-    [],
-    ["get tomato", "go to counter", "get lettuce", "go to counter", "get onion", "go to counter", "get plate 1",
-     "go to counter"],
-]
 
 
 def test_spec_a1_scripted_solution_on_map_a():

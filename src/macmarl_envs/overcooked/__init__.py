@@ -30,7 +30,8 @@ Reward          -0.1 per micro-step, +10 per ingredient of the recipe chopped (3
                 +200 correct dish delivered (ends the episode), -5 wrong delivery.
 Episode end     termination = correct delivery; truncation at 200 (small) / 400 (large).
 Solved          small direct solution 230 - 0.1 T (scripted plan on A: T = 28, 227.2);
-                large direct solution 200 - 0.1 T (Q1).
+                large direct solution 200 - 0.1 T with Q1, 260 - 0.1 T with
+                ``unchopped_start=True`` (the paper's setting, below).
 ==============  ============================================================================
 
 Layouts are ASCII maps (``#`` counter, ``.`` floor, ``T L O`` or ``A``..``F`` ingredients,
@@ -45,13 +46,43 @@ legacy ``RandomState(seed + b)`` per copy instead and then reproduces them exact
 
 Constructor options: ``family``, ``map_type``, ``rand``, ``micro``, ``layout``, ``task=6``
 (small recipe), ``rewards`` (dict overriding the four reward entries),
-``unchopped_start`` (Large: no Q1, the paper's setting), ``legacy_rand``, ``max_cycles``, ``render_mode`` (``"ansi"``: the map,
-one character per cell; ``"rgb_array"``; ``"human"`` prints the map).
+``unchopped_start`` (Large: no Q1, the paper's setting, below), ``legacy_rand``, ``max_cycles``,
+``render_mode`` (``"ansi"``: the map, one character per cell; ``"rgb_array"``; ``"human"`` prints
+the map).
+
+Which start reproduces the paper (Large maps). The env's default, ``unchopped_start=False``, is
+the released code's start (quirk Q1); ``unchopped_start=True`` starts the six ingredients
+genuinely unchopped. The paper's Large numbers match the unchopped start, so
+``experiment=paper`` (and ``benchmarks/reproduce.py overcooked_large_unchopped``) trains the
+Large maps and their -Rand maps with it (``conf/experiment/per_env/``); ``experiment=default``
+or ``env.kwargs.unchopped_start=false`` keeps the released code's start (the 7x7 maps have no
+such flag). ACAC on ``ovcA11_N6``, paper settings, evaluation return at 80K / 160K steps:
+
+=======================================================  =========================  =========================
+run                                                      80K                        160K
+=======================================================  =========================  =========================
+paper, seeds 0-4                                         -25.2 -31.9 -34.4 -33.5    -29.6 -39.4 -37.9 -39.8
+                                                         -27.3                      -37.9
+released reference code, run here, seed 1                -40.2                      -40.2
+macmarl, ``unchopped_start=False`` (Q1), seeds 1-3       -40.4 -40.8 -41.0          -40.8 -41.0 -41.3
+macmarl, ``unchopped_start=True``, seeds 1-3             -27.3 -31.7 -18.8          -32.5 -32.9 -32.5
+=======================================================  =========================  =========================
+
+The faithful start agrees with the released code and both stay below the paper's curves; the
+unchopped start lands on them. The finals fit too: ACAC's 251-259 on Large A/B/C sit at the
+unchopped direct dish's 260 - 0.1 T (Q1's direct dish earns 200 - 0.1 T, more only by farming
+wrong deliveries; Large A's best seeds, up to 262, exceed any direct dish, so they farm too),
+and the padding baselines' steady 17.6-19.6 on Large B/C are "chop all six, never deliver"
+(+60 - 40), which Q1 allows only after a wrong delivery (-5).
+Both starts are checked step for step against the released code: scripted deliveries recorded
+from it (``tests/data/golden/overcooked/scripted/``; the unchopped files with the reference's
+ingredients unflagged right after its reset) replay exactly.
 
 Quirks of the reference, all kept (spec section 13):
 
 * Q1 Large: ingredients start flagged chopped with progress 0: chop is a no-op, they can be
-  plated at once, and +10 is only earned after a wrong delivery refreshed them.
+  plated at once, and +10 is only earned after a wrong delivery refreshed them (kept by
+  default; ``unchopped_start=True`` removes it, as the paper's runs did).
 * Q2 Refresh after a wrong delivery ignores what lies on the start cell; the content grid then
   shows only the refreshed item, others at the cell become invisible (stacking; re-chopping
   refreshed food earns +10 again for -5).

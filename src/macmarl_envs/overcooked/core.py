@@ -141,8 +141,14 @@ class OvercookedCore(VecEnvCore):
         return out
 
     def render_frame(self, index: int = 0, mode: str = "ansi") -> str | np.ndarray:
+        S = self.kitchen
+        snapshot = render.Snapshot(
+            family=self.family, static=S.static[index].copy(), pos=S.pos[index].copy(),
+            holding=S.holding[index].copy(), plate_items=S.plate_items[index].copy(),
+            chop=S.chop[index].copy(), chopped=S.chopped[index].copy(),
+        )
         if mode == "ansi":
-            return render.ansi(self, index)
+            return render.ansi(snapshot)
         if mode == "rgb_array":
-            return render.rgb_array(self, index)
+            return render.rgb_array(snapshot)
         raise ValueError(f"{self.name}: unknown render mode {mode!r}; use 'ansi' or 'rgb_array'")

@@ -4,18 +4,18 @@
 agents as their index digits), so at an episode start it equals the layout's rows.
 ``rgb_array`` draws counters, knives (boards), the delivery cell, plates with what lies on
 them, ingredients with their chop state (progress ticks; chopped food drawn as a square) and
-the agents in distinct colours with what they hold.
+the agents in distinct colours with what they hold. Both take a :class:`Snapshot` of one env
+copy, which the core makes (this module knows nothing of the core).
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
 
 import numpy as np
 from PIL import Image, ImageDraw
 
-if TYPE_CHECKING:  # pragma: no cover
-    from macmarl_envs.overcooked.core import OvercookedCore
+from macmarl_envs.overcooked.layouts import Family
 
 CELL = 40
 FLOOR_RGB = (236, 226, 198)
@@ -31,14 +31,27 @@ INGREDIENT_RGB = {
 }
 
 
-def ansi(core: "OvercookedCore", index: int = 0) -> str:
-    """The kitchen of copy ``index`` as ASCII rows (one character per cell)."""
-    S, fam = core.kitchen, core.family
-    cells = [["." if v == 0 else "#" for v in row] for row in S.static[index]]
+@dataclass(frozen=True)
+class Snapshot:
+    """What a picture needs from one env copy (entity indices in observation order, spec 3.3)."""
+
+    family: Family
+    static: np.ndarray  # [N, N] 1 = counter, 0 = floor
+    pos: np.ndarray  # [E, 2] entity cells
+    holding: np.ndarray  # [n] entity each agent holds, -1 none
+    plate_items: np.ndarray  # [P, I] ingredients on each plate
+    chop: np.ndarray  # [I] chop progress 0..3
+    chopped: np.ndarray  # [I] bool
+
+
+def ansi(snap: Snapshot) -> str:
+    """The kitchen as ASCII rows (one character per cell)."""
+    fam = snap.family
+    cells = [["." if v == 0 else "#" for v in row] for row in snap.static]
     marks = list(fam.ingredients) + ["P"] * fam.n_plates + ["K"] * fam.n_knives + ["$"]
     marks += [str(i) for i in range(fam.n_agents)]
     for e, ch in enumerate(marks):
-        x, y = S.pos[index, e]
+        x, y = snap.pos[e]
         cells[x][y] = ch
     return "\n".join("".join(row) for row in cells)
 
@@ -61,48 +74,48 @@ def _draw_ingredient(draw: ImageDraw.ImageDraw, box, letter: str, chop: int, cho
     draw.text(((x0 + x1) / 2 - 3, (y0 + y1) / 2 - 6), letter, fill=(255, 255, 255))
 
 
-def rgb_array(core: "OvercookedCore", index: int = 0) -> np.ndarray:
-    """The kitchen of copy ``index`` as a uint8 image [N*CELL, N*CELL, 3]."""
-    S, fam = core.kitchen, core.family
+def rgb_array(snap: Snapshot) -> np.ndarray:
+    """The kitchen as a uint8 image [N*CELL, N*CELL, 3]."""
+    fam = snap.family
     n = fam.size
     img = Image.new("RGB", (n * CELL, n * CELL), FLOOR_RGB)
     draw = ImageDraw.Draw(img)
     for x in range(n):
         for y in range(n):
-            if S.static[index, x, y]:
+            if snap.static[x, y]:
                 draw.rectangle(_box(x, y, 0.0), fill=COUNTER_RGB, outline=(110, 80, 50))
             else:
                 draw.rectangle(_box(x, y, 0.0), outline=(215, 205, 180))
     n_ing, p0, k0, d = fam.n_ingredients, fam.plate0, fam.knife0, fam.delivery
-    dx, dy = S.pos[index, d]
+    dx, dy = snap.pos[d]
     draw.rectangle(_box(dx, dy, 0.08), fill=DELIVERY_RGB)
     draw.text((dy * CELL + 15, dx * CELL + 14), "$", fill=(255, 255, 255))
     for k in range(fam.n_knives):
-        kx, ky = S.pos[index, k0 + k]
+        kx, ky = snap.pos[k0 + k]
         draw.rectangle(_box(kx, ky, 0.12), fill=KNIFE_RGB, outline=(90, 90, 90))
         draw.line((ky * CELL + 8, kx * CELL + 30, ky * CELL + 30, kx * CELL + 8), fill=(60, 60, 60), width=3)
-    held = {int(h) for h in S.holding[index] if h >= 0}
-    agent_cells = {tuple(S.pos[index, fam.agent0 + i]) for i in range(fam.n_agents)}
+    held = {int(h) for h in snap.holding if h >= 0}
+    agent_cells = {tuple(snap.pos[fam.agent0 + i]) for i in range(fam.n_agents)}
     for p in range(fam.n_plates):
         e = p0 + p
-        px, py = S.pos[index, e]
+        px, py = snap.pos[e]
         margin = 0.32 if e in held or (px, py) in agent_cells else 0.15
         box = _box(px, py, margin)
         draw.ellipse(box, fill=PLATE_RGB, outline=(80, 80, 80))
-        on_plate = [g for g in range(n_ing) if S.plate_items[index, p, g] > 0]
+        on_plate = [g for g in range(n_ing) if snap.plate_items[p, g] > 0]
         for j, g in enumerate(on_plate):
             cx = box[0] + 3 + (j % 3) * (box[2] - box[0] - 6) / 3
             cy = box[1] + 3 + (j // 3) * (box[3] - box[1] - 6) / 2
             draw.rectangle((cx, cy, cx + 5, cy + 5), fill=INGREDIENT_RGB[fam.ingredients[g]])
     for g in range(n_ing):
-        if any(S.plate_items[index, p, g] > 0 for p in range(fam.n_plates)):
+        if any(snap.plate_items[p, g] > 0 for p in range(fam.n_plates)):
             continue
-        gx, gy = S.pos[index, g]
+        gx, gy = snap.pos[g]
         margin = 0.34 if g in held else 0.2
-        chop, chopped = int(S.chop[index, g]), bool(S.chopped[index, g])
+        chop, chopped = int(snap.chop[g]), bool(snap.chopped[g])
         _draw_ingredient(draw, _box(gx, gy, margin), fam.ingredients[g], chop, chopped)
     for i in range(fam.n_agents):
-        ax, ay = S.pos[index, fam.agent0 + i]
+        ax, ay = snap.pos[fam.agent0 + i]
         colour = AGENT_RGB[i % len(AGENT_RGB)]
         x0, y0, x1, y1 = _box(ax, ay, 0.05)
         draw.arc((x0, y0, x1, y1), 0, 360, fill=colour, width=5)
