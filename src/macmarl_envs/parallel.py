@@ -110,7 +110,8 @@ class MacroParallelEnv(ParallelEnv):
     def state(self) -> np.ndarray:
         return self.core.state()[0]
 
-    def render(self) -> str | np.ndarray | None:
+    def render(self, mode: str | None = None) -> str | np.ndarray | None:
+        """Render in ``self.render_mode``; ``mode`` is accepted and ignored (RLlib passes one)."""
         if self.render_mode is None:
             return None
         if self.render_mode == "human":
@@ -135,12 +136,12 @@ class MacroParallelEnv(ParallelEnv):
                 continue  # busy: whatever was sent is ignored
             if value is None:
                 raise ValueError(f"{self.core.name}: {agent} is ready (macro_ready=True) but got no action")
-            as_int = _as_int(value)
-            if as_int is None:
+            index = as_int(value)
+            if index is None:
                 raise ValueError(f"{self.core.name}: {agent} got action {value!r}, not an integer")
-            if not 0 <= as_int < n_actions:
-                raise ValueError(f"{self.core.name}: {agent} got action {as_int}, outside 0..{n_actions - 1}")
-            joint[i] = as_int
+            if not 0 <= index < n_actions:
+                raise ValueError(f"{self.core.name}: {agent} got action {index}, outside 0..{n_actions - 1}")
+            joint[i] = index
         return joint
 
     def _obs_dict(self, obs: np.ndarray) -> dict[str, np.ndarray]:
@@ -154,7 +155,7 @@ class MacroParallelEnv(ParallelEnv):
         }
 
 
-def _as_int(value: Any) -> int | None:
+def as_int(value: Any) -> int | None:
     """``value`` as an int if it is an integral scalar (Python or NumPy), else None."""
     if isinstance(value, (int, np.integer)) and not isinstance(value, bool):
         return int(value)
