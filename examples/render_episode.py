@@ -1,11 +1,15 @@
-"""Write a GIF (or a PNG strip) of one Overcooked episode, scripted or random.
+"""Write a GIF (or a PNG strip) of one Overcooked episode, scripted or random, with captions.
 
-    PYTHONPATH=src python examples/render_episode.py                       # scripted ovcA7 -> ovcA7.gif
-    PYTHONPATH=src python examples/render_episode.py --env ovcBR7 --policy random --steps 60
-    PYTHONPATH=src python examples/render_episode.py --out strip.png --every 4
+    python examples/render_episode.py                          # scripted ovcA7 -> runs/render/ovcA7.gif
+    python examples/render_episode.py --env ovcB7               # the map B plan (delivers at step 53)
+    python examples/render_episode.py --env ovcBR7 --policy random --steps 60
+    python examples/render_episode.py --out strip.png --every 4
 
-The scripted policy is the spec's hand-written joint plan on map A (it delivers the salad at
-micro-step 28, return 227.2); on other maps agents follow uniformly random macro-actions.
+The scripted policies are the spec's hand-written joint plans on the fixed 7x7 maps
+(:mod:`macmarl_envs.overcooked.scripts`): map A delivers the salad at micro-step 28 (return
+227.2), maps B and C at steps 53 and 54; on any other env the script is refused and
+``--policy random`` plays uniformly random macro-actions. For trained teams use
+``macmarl-eval RUN_DIR --gif out.gif``.
 """
 
 from __future__ import annotations
@@ -14,54 +18,46 @@ import argparse
 from pathlib import Path
 
 import numpy as np
-from PIL import Image, ImageDraw
+from PIL import Image
 
 import macmarl_envs
+from macmarl.playback import EpisodeTrace, play_episode
+from macmarl.policy import RandomPolicy
+from macmarl.viz import captioned_frames, save_gif
+from macmarl_envs.overcooked.scripts import ScriptedTeam
 
-SCRIPT_A = (
-    ("get lettuce", "go to knife 1", "chop", "down", "down", "down", "right"),
-    ("get plate 1", "go to knife 2", "go to knife 1", "stay", "stay", "stay", "go to knife 2", "deliver"),
-    ("get tomato", "go to knife 2", "chop", "get onion", "go to knife 2", "chop", "down", "down"),
-)
+DEFAULT_DIR = Path("runs") / "render"
+
+
+def trace(name: str, policy: str, steps: int, seed: int) -> EpisodeTrace:
+    """One episode of ``name`` (at most ``steps`` micro-steps) with its rgb_array frames."""
+    env = macmarl_envs.make(name)
+    if policy == "scripted":
+        team = ScriptedTeam(env)
+    else:
+        core = env.core
+        team = RandomPolicy(name, core.n_agents, core.obs_dim, core.n_actions, seed=seed)
+    return play_episode(env, team, seed, render=("rgb_array",), max_steps=steps)
 
 
 def play(name: str, policy: str, steps: int, seed: int) -> tuple[list[np.ndarray], float]:
     """Frames (reset included) and the return of one episode."""
-    env = macmarl_envs.make(name, render_mode="rgb_array")
-    index = {n: i for i, n in enumerate(env.core.action_names)}
-    scripted = policy == "scripted" and env.core.name in ("ovcA7", "ovcB7", "ovcC7")
-    queues = [list(q) for q in SCRIPT_A] if scripted else None
-    rng = np.random.default_rng(seed)
-    _, infos = env.reset(seed=seed)
-    frames, total = [env.render()], 0.0
-    for t in range(steps):
-        if not env.agents:
-            break
-        actions = {}
-        for i, agent in enumerate(env.agents):
-            if infos[agent]["macro_ready"]:
-                if queues is not None:
-                    actions[agent] = index[queues[i].pop(0)] if queues[i] else index["stay"]
-                else:
-                    actions[agent] = int(rng.integers(env.core.n_actions))
-        _, rewards, _, _, infos = env.step(actions)
-        total += rewards[env.possible_agents[0]]
-        frame = Image.fromarray(env.render())
-        ImageDraw.Draw(frame).text((4, 2), f"t={t + 1} R={total:.1f}", fill=(255, 255, 255))
-        frames.append(np.asarray(frame))
-    return frames, total
+    episode = trace(name, policy, steps, seed)
+    return episode.frames["rgb_array"], episode.total_return
 
 
-def save(frames: list[np.ndarray], out: Path, every: int) -> None:
-    images = [Image.fromarray(f) for f in frames[::every]]
+def save(episode: EpisodeTrace, out: Path, every: int) -> int:
+    """A GIF for a ``.gif`` path, else one PNG strip of the captioned frames; returns the frame count."""
+    out.parent.mkdir(parents=True, exist_ok=True)
     if out.suffix.lower() == ".gif":
-        images[0].save(out, save_all=True, append_images=images[1:], duration=250, loop=0)
-    else:
-        width, height = images[0].size
-        strip = Image.new("RGB", (width * len(images), height))
-        for k, img in enumerate(images):
-            strip.paste(img, (k * width, 0))
-        strip.save(out)
+        return save_gif(episode, str(out), every=every)
+    images = captioned_frames(episode, every)
+    width, height = images[0].size
+    strip = Image.new("RGB", (width * len(images), height))
+    for k, img in enumerate(images):
+        strip.paste(img, (k * width, 0))
+    strip.save(out)
+    return len(images)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -71,12 +67,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--steps", type=int, default=200)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--every", type=int, default=1, help="keep every k-th frame")
-    parser.add_argument("--out", type=Path, default=None, help=".gif or .png (default <env>.gif)")
+    parser.add_argument("--out", type=Path, default=None, help=f".gif or .png (default {DEFAULT_DIR}/<env>.gif)")
     args = parser.parse_args(argv)
-    frames, total = play(args.env, args.policy, args.steps, args.seed)
-    out = args.out or Path(f"{args.env}.gif")
-    save(frames, out, max(1, args.every))
-    print(f"{out}: {len(frames)} frames, return {total:.1f}")
+    try:
+        episode = trace(args.env, args.policy, args.steps, args.seed)
+    except ValueError as exc:
+        parser.exit(2, f"render_episode.py: error: {exc}\n")
+    out = args.out or DEFAULT_DIR / f"{args.env}.gif"
+    n = save(episode, out, max(1, args.every))
+    print(f"{out}: {n} frames, return {episode.total_return:.1f}")
 
 
 if __name__ == "__main__":

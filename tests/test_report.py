@@ -243,18 +243,20 @@ def test_duplicate_runs_keep_the_finished_one(tmp_path: Path) -> None:
         load_runs(sweep)
 
 
-def test_resumed_rows_and_cut_off_last_line(tmp_path: Path) -> None:
+def test_cut_off_last_line_and_rows_that_go_back(tmp_path: Path) -> None:
     sweep = tmp_path / "sweep"
-    # Logged up to 400, killed, resumed from the checkpoint at 200: rows 300, 400 come again.
-    run = write_run(sweep, "acac", "bp6", 0, [1, 2, 3, 4, 30, 40, 50], timesteps=[100, 200, 300, 400, 300, 400, 500])
+    run = write_run(sweep, "acac", "bp6", 0, [1, 2, 3], timesteps=[100, 200, 300])
     with (run / "metrics.csv").open("a") as handle:
         handle.write("600,600,7,7,6")  # a row cut off by a hard kill
     (run / "status.json").write_text(json.dumps({"status": "running"}))
     loaded = load_runs(sweep)[0]
-    assert list(loaded.timesteps) == [100, 200, 300, 400, 500]
-    assert list(loaded.returns) == [1, 2, 30, 40, 50]
-    assert any("resume" in note for note in loaded.notes)
+    assert list(loaded.timesteps) == [100, 200, 300] and list(loaded.returns) == [1, 2, 3]
     assert any("cut-off" in note for note in loaded.notes)
+    # A resumed run keeps one history (the trainer drops the rows logged after its checkpoint),
+    # so rows whose timesteps go back are no metrics.csv of macmarl-train.
+    write_run(sweep, "acac", "bp6", 1, [1, 2, 3, 4], timesteps=[100, 200, 300, 200])
+    with pytest.raises(ValueError, match="timesteps do not increase at data row 4"):
+        load_runs(sweep)
 
 
 # ----------------------------------------------------------------------------- curves and figure

@@ -1,6 +1,7 @@
 """``macmarl-report``: aggregate a sweep's run directories into a table and learning curves.
 
     macmarl-report <sweep dir> [--paper-curves CSV] [--paper-final CSV] [--out DIR] [--last-frac 0.05]
+    macmarl-report <sweep dir> --format marl-eval [--out DIR]
 
 Reads every run directory below the sweep directory (see :mod:`macmarl.reporting.runs`) and
 writes to ``--out`` (default ``<sweep dir>/report``):
@@ -11,6 +12,10 @@ writes to ``--out`` (default ``<sweep dir>/report``):
 * ``learning_curves.png``: one panel per env, one line per algorithm, the paper's dashed
   when ``--paper-curves`` is given;
 * ``runs.csv``: every run found, with its status, final return, timesteps reached and wall time.
+
+``--format marl-eval`` writes only ``marl_eval.json``: the sweep in the raw-data layout of
+instadeepai/marl-eval (:mod:`macmarl.reporting.marl_eval`), to aggregate macmarl runs with
+other results there.
 
 Failed and unfinished runs are named (and counted) in the printed summary and the Markdown.
 An unfinished run with evaluations (say a long run interrupted before its budget) stays out of
@@ -30,6 +35,7 @@ from pathlib import Path
 from typing import Sequence
 
 from macmarl.reporting.curves import DEFAULT_GRID_POINTS
+from macmarl.reporting.marl_eval import write_marl_eval
 from macmarl.reporting.paper import load_paper_curves, load_paper_finals
 from macmarl.reporting.partial import PartialComparison, compare_unfinished
 from macmarl.reporting.plots import plot_curves
@@ -37,7 +43,8 @@ from macmarl.reporting.runs import DEFAULT_STALE_AFTER_S, Run, load_runs
 from macmarl.reporting.stats import aggregate, final_return, final_returns, natural_key
 from macmarl.reporting.tables import render_markdown, render_text, table_rows, write_csv
 
-__all__ = ["Report", "aggregate", "build_report", "final_returns", "load_runs", "main", "plot_curves"]
+__all__ = ["Report", "aggregate", "build_report", "export_marl_eval", "final_returns", "load_runs", "main",
+           "plot_curves"]
 
 WALL_S = "time/wall_s"
 RUN_COLUMNS = ("name", "env", "algorithm", "seed", "status", "evaluations", "final_return", "timesteps", "wall_s",
@@ -183,6 +190,23 @@ def build_report(
     return report
 
 
+def export_marl_eval(
+    sweep_dir: str | Path,
+    *,
+    out_dir: str | Path | None = None,
+    last_frac: float = 0.05,
+    include_unfinished: bool = False,
+    stale_after_s: float = DEFAULT_STALE_AFTER_S,
+) -> tuple[Path, list[Run]]:
+    """Write ``<out>/marl_eval.json`` (default out: ``<sweep dir>/report``); returns it and the runs found."""
+    sweep_dir = Path(sweep_dir)
+    runs = load_runs(sweep_dir, stale_after_s=stale_after_s)
+    out = Path(out_dir) if out_dir is not None else sweep_dir / "report"
+    out.mkdir(parents=True, exist_ok=True)
+    path = write_marl_eval(runs, out / "marl_eval.json", last_frac=last_frac, include_unfinished=include_unfinished)
+    return path, runs
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="macmarl-report",
@@ -201,12 +225,25 @@ def _parser() -> argparse.ArgumentParser:
         help="a 'running' run unchanged for this long is reported as stale (default 1)")
     add("--bootstrap", type=int, default=2000, help="bootstrap resamples for the IQM CI (default 2000)")
     add("--bootstrap-seed", type=int, default=0, help="seed of the bootstrap (default 0)")
+    add("--format", choices=("report", "marl-eval"), default="report",
+        help="report: table, curves, runs list (default); marl-eval: only marl_eval.json for instadeepai/marl-eval")
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``macmarl-report``; returns 0, or 2 on bad input (message on stderr)."""
     args = _parser().parse_args(argv)
+    if args.format == "marl-eval":
+        try:
+            path, runs = export_marl_eval(args.sweep_dir, out_dir=args.out, last_frac=args.last_frac,
+                                          include_unfinished=args.include_unfinished,
+                                          stale_after_s=args.stale_hours * 3600)
+        except (ValueError, FileNotFoundError) as exc:
+            print(f"macmarl-report: error: {exc}", file=sys.stderr)
+            return 2
+        used = sum(run.stands_for_seed and run.usable(args.include_unfinished) for run in runs)
+        print(f"Wrote {path}: {used} of {len(runs)} runs (marl-eval raw-data layout)")
+        return 0
     try:
         report = build_report(
             args.sweep_dir,

@@ -26,6 +26,15 @@ class MeanCurve:
     n_seeds: int
 
 
+def common_grid(timesteps: Iterable[np.ndarray], grid_points: int = DEFAULT_GRID_POINTS) -> np.ndarray:
+    """``grid_points`` even timesteps over the range that every (sorted, non-empty) ``timesteps`` covers;
+    the one shared end point when they do not overlap (a seed with one point, or disjoint seeds)."""
+    timesteps = list(timesteps)
+    start = max(t[0] for t in timesteps)
+    stop = min(t[-1] for t in timesteps)
+    return np.array([stop]) if stop <= start else np.linspace(start, stop, int(grid_points))
+
+
 def mean_curve(
     seed_curves: Iterable[tuple[np.ndarray, np.ndarray]], grid_points: int = DEFAULT_GRID_POINTS
 ) -> MeanCurve | None:
@@ -41,12 +50,7 @@ def mean_curve(
             raise ValueError("each seed curve needs 1-D timesteps and returns of the same length")
         if np.any(np.diff(t) < 0):
             raise ValueError("each seed curve's timesteps must be sorted (non-decreasing)")
-    start = max(t[0] for t, _ in curves)
-    stop = min(t[-1] for t, _ in curves)
-    if stop <= start:  # a seed with one point, or seeds that do not overlap: plot the points' mean
-        grid = np.array([stop])
-    else:
-        grid = np.linspace(start, stop, int(grid_points))
+    grid = common_grid([t for t, _ in curves], grid_points)
     values = np.stack([np.interp(grid, t, y) for t, y in curves])
     n = len(curves)
     se = values.std(axis=0, ddof=1) / np.sqrt(n) if n > 1 else np.zeros(len(grid))

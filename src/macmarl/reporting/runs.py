@@ -161,26 +161,13 @@ def _load_metrics(path: Path, notes: list[str]) -> dict[str, np.ndarray]:
     if table.dropped_partial_last_line:
         notes.append("dropped a cut-off last line of metrics.csv")
     metrics = table.numeric
-    keep = _rows_not_superseded(metrics[TIMESTEPS])
-    if not keep.all():
-        notes.append(f"dropped {int((~keep).sum())} metrics rows re-logged after a resume")
-        metrics = {name: values[keep] for name, values in metrics.items()}
+    # The trainer keeps metrics.csv a single history (a resume drops the rows logged after its
+    # checkpoint: macmarl.metrics.read_history), so timesteps only grow.
+    back = np.flatnonzero(np.diff(metrics[TIMESTEPS]) <= 0)
+    if back.size:
+        raise ValueError(f"{path}: timesteps do not increase at data row {int(back[0]) + 2}; "
+                         "not a metrics.csv that macmarl-train writes")
     return metrics
-
-
-def _rows_not_superseded(timesteps: np.ndarray) -> np.ndarray:
-    """Mask of the rows to keep when a resumed run appended rows again from an older checkpoint.
-
-    A row whose timesteps are at or below an earlier row's means the run restarted from a
-    checkpoint taken before that earlier row; the later (re-logged) rows win.
-    """
-    keep = np.ones(len(timesteps), dtype=bool)
-    kept_stack: list[int] = []
-    for i, t in enumerate(timesteps):
-        while kept_stack and timesteps[kept_stack[-1]] >= t:
-            keep[kept_stack.pop()] = False
-        kept_stack.append(i)
-    return keep
 
 
 def _read_config_identities(path: Path) -> tuple[dict[str, dict[str, Any]], str]:

@@ -80,13 +80,20 @@ def final_returns(
     return cells
 
 
+def _interquartile_means(samples: np.ndarray) -> np.ndarray:
+    """The IQM of each row of ``samples [..., n]``: sorted, ``floor(n / 4)`` dropped at each end, averaged."""
+    ordered = np.sort(samples, axis=-1)
+    n = ordered.shape[-1]
+    cut = n // 4
+    return ordered[..., cut : n - cut].mean(axis=-1)
+
+
 def iqm(values: Iterable[float]) -> float:
     """Interquartile mean: the mean after dropping ``floor(n / 4)`` values at each end."""
-    ordered = np.sort(np.asarray(list(values), dtype=np.float64))
-    if len(ordered) == 0:
+    samples = np.asarray(list(values), dtype=np.float64)
+    if len(samples) == 0:
         raise ValueError("iqm needs at least one value")
-    cut = len(ordered) // 4
-    return float(ordered[cut : len(ordered) - cut].mean())
+    return float(_interquartile_means(samples))
 
 
 def bootstrap_iqm_ci(
@@ -105,9 +112,7 @@ def bootstrap_iqm_ci(
     _check_fraction("confidence", confidence, upper_open=True)
     rng = np.random.default_rng(0) if rng is None else rng
     n = len(samples)
-    resampled = np.sort(samples[rng.integers(0, n, size=(int(n_boot), n))], axis=1)
-    cut = n // 4
-    iqms = resampled[:, cut : n - cut].mean(axis=1)
+    iqms = _interquartile_means(samples[rng.integers(0, n, size=(int(n_boot), n))])
     tail = (1.0 - confidence) / 2.0
     low, high = np.quantile(iqms, [tail, 1.0 - tail])
     return float(low), float(high)
