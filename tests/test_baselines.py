@@ -13,10 +13,12 @@ import torch
 from train_config_helpers import TINY, compose_config
 
 import macmarl_envs
-from macmarl.algorithms import LEARNERS, MacroTDLearner, build_learner
-from macmarl.algorithms.baselines import own_sequence_terminal, ppo_adv_norm_loss
+from macmarl.algorithms import LEARNERS, LOSSES, ActorCriticLearner, MacroTDLearner, build_learner
+from macmarl.algorithms.baselines import own_sequence_terminal, ppo_adv_norm_loss, vanilla_loss
+from macmarl.algorithms.components import ppo_loss
 from macmarl.algorithms.td_learner import shifted_bootstrap_time
-from macmarl.buffer import build_batch
+from macmarl.buffer import Episode, build_batch
+from macmarl.config import ConfigError
 from macmarl.networks.padded_critic import PaddedJointCritic
 from macmarl.runner import Runner
 from macmarl.trainer import run_training
@@ -24,11 +26,6 @@ from macmarl.trainer import run_training
 MACRO_ALGOS = ["acac", "acac_vanilla", "acac_micro_gae", "acac_duplicate", "acac_no_te", "acac_no_sa",
                "acac_eps0.005", "acac_eps0.015", "mac_niacc", "mac_iaicc"]
 MICRO_ALGOS = ["mappo", "acac", "mac_niacc", "mac_iaicc"]
-REGISTERED = set(macmarl_envs.list_envs())
-
-
-def _needs(env):
-    return pytest.mark.skipif(env not in REGISTERED, reason=f"env {env} is not registered")
 
 
 def _train(tmp_path, algo, env, iterations=2):
@@ -47,14 +44,13 @@ def _assert_trained(result, last, iterations=2):
     assert math.isfinite(result.final_return)
 
 
-@pytest.mark.parametrize("env", [pytest.param("bp6", marks=_needs("bp6")), pytest.param("ovcA7", marks=_needs("ovcA7"))])
+@pytest.mark.parametrize("env", ["bp6", "ovcA7"])
 @pytest.mark.parametrize("algo", MACRO_ALGOS)
 def test_algorithm_trains_with_finite_losses(tmp_path, algo, env):
     _assert_trained(*_train(tmp_path, algo, env))
 
 
-@pytest.mark.parametrize("env", [pytest.param("bp6_micro", marks=_needs("bp6_micro")),
-                                 pytest.param("ovcA7_micro", marks=_needs("ovcA7_micro"))])
+@pytest.mark.parametrize("env", ["bp6_micro", "ovcA7_micro"])
 @pytest.mark.parametrize("algo", MICRO_ALGOS)
 def test_micro_baselines_train_on_micro_envs(tmp_path, algo, env):
     _assert_trained(*_train(tmp_path, algo, env))
@@ -73,6 +69,8 @@ def test_micro_baselines_train_on_micro_envs(tmp_path, algo, env):
     ("mappo", "ovcB7_micro", dict(clip_ratio=0.2, c_target_update_freq=4)),
     ("acac_eps0.005", "ovcA7", dict(clip_ratio=0.005, n_epochs=5)),
     ("acac_eps0.015", "ovcCR7", dict(clip_ratio=0.015)),
+    ("acac_eps0.005", "bp6", dict(clip_ratio=0.005, n_epochs=2)),  # the env file's 0.05 used to win
+    ("acac_vanilla", "ovcA7", dict(n_epochs=2, clip_ratio=0.05, ent_coef=0.0)),  # read by no TD learner
     ("acac", "ovcA7", dict(clip_ratio=0.01, n_epochs=5, use_popart=True)),
 ])
 def test_paper_preset_applies_the_pair_hyperparameters(algo, env, expected):
@@ -108,7 +106,7 @@ def _learner(algo, core, extra=()):
 @pytest.mark.parametrize("algo", ["acac_vanilla", "mac_niacc", "mac_iaicc"])
 def test_baseline_update_is_one_critic_and_one_actor_step(algo):
     core, batch = _batch()
-    learner = _learner(algo, core, ["algo.n_epochs=5"])
+    learner = _learner(algo, core)
     assert isinstance(learner, MacroTDLearner)
     stats = learner.update(batch, 0.5)
     assert all(math.isfinite(v) for v in stats.values())
@@ -144,25 +142,48 @@ def test_faithful_bootstrap_time_shifts_by_one_joint_position():
         assert torch.all(shifted.point_time[e, P:] == 0)
 
 
-def test_faithful_bootstrap_time_changes_the_vanilla_targets():
+def _bootstrap_values(learner, batch):
+    """The raw target-critic values ``learner.update`` hands to its return target."""
+    seen = []
+    target = learner.return_target
+
+    def capture(b, values, cfg, gamma):
+        seen.append(values.clone())
+        return target(b, values, cfg, gamma)
+
+    learner.return_target = capture
+    learner.update(batch, 0.5)
+    return seen[0]
+
+
+def test_faithful_bootstrap_time_feeds_the_shifted_times_to_the_bootstrap_pass():
+    """Oracle: the quirk's bootstrap values are exactly what the fixed learner's target critic gives
+    on a batch whose times were shifted by ``shifted_bootstrap_time`` (dropout off, same weights)."""
     core, batch = _batch()
-    fixed, quirk = _learner("acac_vanilla", core), _learner("acac_vanilla", core, ["algo.faithful_bootstrap_time=true"])
+    off = ["algo.critic_dropout_always=false"]
+    fixed = _learner("acac_vanilla", core, off)
+    quirk = _learner("acac_vanilla", core, off + ["algo.faithful_bootstrap_time=true"])
+    oracle = _learner("acac_vanilla", core, off)
     quirk.load_state_dict(fixed.state_dict())
-    torch.manual_seed(0)
-    a = fixed.update(batch, 0.5)["value_loss"]
-    torch.manual_seed(0)
-    b = quirk.update(batch, 0.5)["value_loss"]
-    assert a != b
+    oracle.load_state_dict(fixed.state_dict())
+    got = _bootstrap_values(quirk, batch)
+    assert torch.equal(got, _bootstrap_values(oracle, shifted_bootstrap_time(batch)))
+    assert not torch.equal(got, _bootstrap_values(fixed, batch))  # the shifted times reach the critic
+
+
+def _hand_episode(final_ready, terminated):
+    """T = 6, N = 2: agent 0 starts at 0, 2, 5; agent 1 at 0, 4; row 6 says which finished at the last step."""
+    ready = np.array([[1, 1], [0, 0], [1, 0], [0, 0], [0, 1], [1, 0], final_ready], bool)
+    actions = np.where(ready[:6], 1, -1)
+    return Episode(np.zeros((7, 2, 1), np.float32), ready, actions, np.ones(6), terminated, not terminated)
 
 
 def test_own_sequence_terminal_only_for_the_macro_action_that_ends_a_terminated_episode():
-    _, batch = _batch()
-    term = own_sequence_terminal(batch)
-    n_own = batch.agent_valid.sum(2)
-    for i, e in np.ndindex(*term.shape):
-        last = int(batch.agent_end_step[i, e, int(n_own[i, e]) - 1])
-        episode_end = int(batch.point_time[e, int(batch.seg_valid[e].sum())]) - 1
-        assert bool(term[i, e]) == (bool(batch.terminated[e]) and last + 1 == episode_end)
+    batch = build_batch([_hand_episode((1, 0), True),  # agent 0's start-5 action ends the episode; agent 1's runs on
+                         _hand_episode((1, 0), False),  # the same, truncated: everything bootstraps
+                         _hand_episode((1, 1), True),  # both last actions end with the episode
+                         _hand_episode((0, 0), True)], 0.9)  # ends inside a dropped partial segment: not terminal
+    assert own_sequence_terminal(batch).tolist() == [[True, False, True, False], [False, False, True, False]]
 
 
 def test_adv_norm_loss_is_scale_invariant():
@@ -189,14 +210,34 @@ def test_configuration_errors_name_the_problem():
         _learner("acac", core, ["algo.loss=nonsense"])
     with pytest.raises(ValueError, match="n_critics=1"):
         PaddedJointCritic(2, 2, 5, (8, 8), 8, use_popart=True)
-    assert set(LEARNERS) >= {"ppo", "vanilla"}
 
 
-def test_every_micro_env_config_has_mappo_rows():
-    """A new ``conf/env/*_micro.yaml`` needs its ``conf/tuning/mappo_<env>.yaml`` (else MAPPO gets ACAC's clip)."""
-    from macmarl.train import CONF_DIR
+@pytest.mark.parametrize("algo,setting,learner", [
+    ("acac_vanilla", "algo.n_epochs=5", "MacroTDLearner"),
+    ("mac_niacc", "algo.clip_ratio=0.2", "MacroTDLearner"),
+    ("mac_iaicc", "algo.ent_coef=0.01", "MacroTDLearner"),
+    ("acac", "algo.advantage_at=end", "ActorCriticLearner"),
+    ("mappo", "algo.faithful_bootstrap_time=true", "ActorCriticLearner"),
+])
+def test_a_setting_the_learner_ignores_is_refused_naming_key_and_learner(algo, setting, learner):
+    core, _ = _batch()
+    key = setting.split("=")[0]
+    with pytest.raises(ConfigError, match=f"^{key}=.* trains with {learner}, which does not read {key};"):
+        _learner(algo, core, [setting])
 
-    micro = sorted(p.stem for p in (CONF_DIR / "env").glob("*_micro.yaml"))
-    assert micro
-    missing = [env for env in micro if not (CONF_DIR / "tuning" / f"mappo_{env}.yaml").exists()]
-    assert not missing, f"no MAPPO tuning rows for {missing}"
+
+def test_time_emb_off_with_actor_time_emb_on_is_refused():
+    core, _ = _batch()
+    with pytest.raises(ConfigError, match="algo.time_emb=false would change nothing while algo.time_emb_actor=true"):
+        _learner("acac", core, ["algo.time_emb=false"])
+    critic = _learner("acac_no_te", core).critic  # both off: accepted, no time embedding in the critic
+    assert critic.time_emb is None
+
+
+def test_each_loss_is_registered_once_with_its_learner():
+    assert {name: kind.learner for name, kind in LEARNERS.items()} == {
+        "ppo": ActorCriticLearner, "ppo_adv_norm": ActorCriticLearner, "vanilla": MacroTDLearner}
+    assert LOSSES["ppo"] is ppo_loss and LOSSES["ppo_adv_norm"] is ppo_adv_norm_loss
+    assert LOSSES["vanilla"] is vanilla_loss
+    assert LEARNERS["ppo"].reads == {"n_epochs", "clip_ratio", "ent_coef"}
+    assert LEARNERS["vanilla"].reads == {"advantage_at", "faithful_bootstrap_time"}

@@ -16,7 +16,7 @@ from macmarl.networks.actor import StackedActor
 from macmarl.networks.padded_critic import PaddedJointCritic
 from macmarl.runner import Runner
 
-ENVS = [name for name in ("bp6", "ovcA7", "bp6_micro") if name in macmarl_envs.list_envs()]
+ENVS = ["bp6", "ovcA7", "bp6_micro"]  # an unregistered one fails in make(), as it should
 MAX_LEN = 40
 
 
@@ -56,7 +56,6 @@ def _replay(name: str, seed: int):
     return episode, np.stack(exp_obs), np.stack(exp_start), np.array(exp_time)
 
 
-@pytest.mark.skipif(not ENVS, reason="no env of the test is registered")
 @pytest.mark.parametrize("name", ENVS)
 @pytest.mark.parametrize("seed", [0, 3])
 def test_padded_view_equals_manual_held_observations(name, seed):
@@ -93,10 +92,11 @@ def test_padded_critic_reads_the_padded_view_only():
     episode, *_ = _replay("bp6", 1)
     batch = build_batch([episode, _replay("bp6", 2)[0]], 0.98)
     critic = PaddedJointCritic(2, 2, batch.point_obs.shape[-1], (8, 8), 8)
-    values = critic(batch)
+    values = critic(critic.prepare(batch))
     assert values.shape == (2, *batch.point_valid.shape)
     assert torch.all(values[:, ~batch.point_valid] == 0)
     changed = batch.point_obs.clone()
     changed[0, 1, 0] += 1.0
-    moved = critic(type(batch)(**{**batch.__dict__, "point_obs": changed}))
+    changed_batch = type(batch)(**{**batch.__dict__, "point_obs": changed})
+    moved = critic(critic.prepare(changed_batch))
     assert torch.equal(moved[:, 0, :1], values[:, 0, :1]) and not torch.equal(moved[:, 0, 1:2], values[:, 0, 1:2])

@@ -1,8 +1,9 @@
-# ACAC-Vanilla (spec 5): ACAC's actors and agent-centric critic, the baselines' loss: one epoch
-# (n_epochs ignored), n-step macro return from the target critic, advantage from the updated
-# critic at each macro-action's start, gamma^t_end-weighted policy gradient; no PPO/GAE/PopArt.
+# ACAC-Vanilla (spec 5): ACAC's actors and agent-centric critic, the baselines' loss: one epoch,
+# n-step macro return from the target critic, advantage from the updated critic at each
+# macro-action's start, gamma^t_end-weighted policy gradient; no PPO/GAE/PopArt.
 defaults:
   - acac
+  - _one_epoch
   - _self_
 name: acac_vanilla
 loss: vanilla

@@ -3,6 +3,9 @@
 # the advantage of the joint segment where it ends. Actors without time embedding / LayerNorm.
 # c_lr 3e-3 is the ACAC defaults-file value (spec 6.3 recommendation); n_step_td 5 (bp10: 10,
 # conf/tuning/).
+defaults:
+  - _one_epoch
+  - _self_
 name: mac_niacc
 critic: padded_joint
 loss: vanilla

@@ -2,8 +2,8 @@
 # see docs/algorithms.md): per-agent recurrent actors (no time embedding, no LayerNorm), one
 # centralized recurrent critic over the joint observation at every step with a PopArt head,
 # PPO clip 0.2 on standardised advantages, GAE lambda 0.95, lr 5e-4, 5 epochs, no epsilon
-# exploration, entropy bonus 0.01, value bootstraps from the current critic. The per-env rows (clip, epochs,
-# target period, epsilon) are in conf/tuning/mappo_<env>.yaml because env/ files set them.
+# exploration, entropy bonus 0.01, value bootstraps from the current critic: the target critic is
+# synced every iteration. These replace the ACAC values of env/<name>.yaml (applied before this file).
 name: mappo
 critic: padded_joint
 loss: ppo_adv_norm
@@ -18,3 +18,8 @@ time_emb_actor: false
 use_actor_ln: false
 use_attention: false
 ent_coef: 0.01
+clip_ratio: 0.2
+n_epochs: 5
+eps_start: 0.0
+eps_end: 0.0
+c_target_update_freq: ${train.train_freq}

@@ -1,17 +1,23 @@
 """Typed configuration schemas of the training app, registered in Hydra's ConfigStore.
 
 ``conf/config.yaml`` is validated against :class:`ExperimentConfig`: a misspelled key or a
-wrong type fails at start-up with OmegaConf's message naming it. Precedence follows the
-reference launcher: schema defaults <- ``algo/`` <- ``env/`` (per-env rows of the spec's
-section 9, which hold the ACAC values) <- ``tuning/<algo>_<env>`` (optional per-pair rows,
-e.g. the baselines') <- ``experiment/`` presets <- command line.
+wrong type fails at composition with OmegaConf's message naming it, and a key appended with
+Hydra's ``+`` (which composition lets through) fails in :func:`validate_config`, as does a
+target-critic period the training loop could not keep. Precedence: schema defaults <-
+``env/`` (per-env rows of the spec's section 9, the ACAC values) <- ``algo/`` (an
+algorithm's defining values, which therefore win on every env) <- ``tuning/<algo>_<env>``
+(optional per-pair rows, e.g. the baselines' n-step length on bp10) <- ``experiment/``
+presets <- command line. What each learner reads is checked when it is built
+(:func:`macmarl.algorithms.factory.check_algo`).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import difflib
+import math
+from dataclasses import dataclass, field, fields, is_dataclass
 from enum import Enum
-from typing import Any
+from typing import Any, get_type_hints
 
 from hydra.core.config_store import ConfigStore
 
@@ -100,6 +106,12 @@ class TrainConfig:
     torch_threads: int = 1
     deterministic: bool = False  # torch.use_deterministic_algorithms; CPU ops here are deterministic anyway, and it costs ~7 s of imports
     max_iterations: int = 0  # 0 = no limit (stop on total_timesteps)
+    precision: str = "fp32"  # fp32 | bf16: bf16 autocast of the learner's forward passes (needs bf16 units)
+    device: str = "cpu"  # cpu | cuda | auto: where the learner and its batch live (collection stays on the CPU)
+
+
+PRECISIONS = ("fp32", "bf16")
+DEVICES = ("cpu", "cuda", "auto")
 
 
 @dataclass
@@ -122,6 +134,62 @@ class ExperimentConfig:
     run_dir: str = ""  # empty: Hydra's output directory
     resume: bool = False
     overwrite: bool = False
+
+
+class ConfigError(ValueError):
+    """A setting the run would not honour: unknown to the schema, or ignored by what it configures."""
+
+
+def unknown_keys(cfg: Any, schema: type = ExperimentConfig, prefix: str = "") -> list[str]:
+    """Dotted names of the keys of ``cfg`` that ``schema`` (a dataclass) does not declare.
+
+    Hydra's ``+key=value`` appends a key even where the schema has none; nested schema nodes
+    are walked, free-form ``dict`` fields (``env.kwargs``: the env's make names unknown ones) are not.
+    """
+    types = get_type_hints(schema)
+    unknown = []
+    for key in cfg:
+        if key not in types:
+            unknown.append(f"{prefix}{key}")
+        elif is_dataclass(types[key]):
+            unknown += unknown_keys(cfg[key], types[key], f"{prefix}{key}.")
+    return unknown
+
+
+def _did_you_mean(name: str) -> str:
+    """`` (did you mean algo.clip_ratio?)`` for the closest declared key of the same node, or ``""``."""
+    *parents, leaf = name.split(".")
+    schema = ExperimentConfig
+    for part in parents:
+        schema = get_type_hints(schema)[part]
+    close = difflib.get_close_matches(leaf, [f.name for f in fields(schema)], n=1)
+    return f" (did you mean {'.'.join(parents + close)}?)" if close else ""
+
+
+def validate_config(cfg: Any) -> None:
+    """Refuse, naming the key, a composed config whose run would silently differ from it.
+
+    * a key the schema does not declare (appended with ``+``, which composition accepts);
+    * ``train.precision`` / ``train.device`` outside their choices (whether the machine has bf16
+      units or a GPU is checked when the learner is built);
+    * ``algo.c_target_update_freq`` that is not a multiple of ``train.train_freq``: the loop
+      syncs the target critic after an iteration whose episode count (a multiple of
+      ``train_freq``) is a multiple of the period, so any other period is not kept.
+    """
+    unknown = unknown_keys(cfg)
+    if unknown:
+        raise ConfigError("; ".join(f"unknown setting {key}{_did_you_mean(key)}: the schema has no such key, "
+                                    "so the run would ignore it" for key in unknown))
+    for key, allowed in (("precision", PRECISIONS), ("device", DEVICES)):
+        if cfg.train[key] not in allowed:
+            raise ConfigError(f"train.{key}={cfg.train[key]!r} must be one of {', '.join(allowed)}")
+    period, every = int(cfg.algo.c_target_update_freq), int(cfg.train.train_freq)
+    if every <= 0:
+        raise ConfigError(f"train.train_freq={every} must be positive")
+    if period <= 0 or period % every:
+        kept = f"be synced every {math.lcm(period, every)} episodes" if period > 0 else "never be synced"
+        raise ConfigError(f"algo.c_target_update_freq={period} must be a positive multiple of train.train_freq={every}: "
+                          f"the target critic is synced between iterations, so it would {kept}")
 
 
 def register_configs() -> None:

@@ -14,7 +14,7 @@ from macmarl.networks.critic import AgentCentricCritic
 def build_agent_centric(cfg: Any, n_agents: int, obs_dim: int, max_len: int) -> AgentCentricCritic:
     return AgentCentricCritic(
         n_agents, obs_dim, tuple(cfg.critic_mlp), cfg.critic_rnn, max_len,
-        time_emb=cfg.time_emb or cfg.time_emb_actor, time_emb_dim=cfg.time_emb_dim,
+        time_emb=cfg.time_emb, time_emb_dim=cfg.time_emb_dim,
         use_attention=cfg.use_attention, n_heads=cfg.n_heads, dropout=cfg.attn_dropout,
         n_positions=cfg.attn_positions, value_head=cfg.value_head, use_popart=cfg.use_popart,
         popart_beta=cfg.popart_beta, duplicate=cfg.duplicate,
@@ -52,7 +52,8 @@ def ppo_loss(logp: torch.Tensor, logp_old: torch.Tensor, adv: torch.Tensor, vali
 
 CRITICS: dict[str, Callable[..., torch.nn.Module]] = {"agent_centric": build_agent_centric}
 RETURN_TARGETS: dict[str, Callable[..., tuple[torch.Tensor, torch.Tensor]]] = {"gae": gae_target}
-LOSSES: dict[str, Callable[..., tuple[torch.Tensor, dict[str, torch.Tensor]]]] = {"ppo": ppo_loss}
+# Actor losses by ``algo.loss``, filled with their learner by macmarl.algorithms.factory.register_learner.
+LOSSES: dict[str, Callable[..., tuple[torch.Tensor, dict[str, torch.Tensor]]]] = {}
 
 
 def lookup(table: dict[str, Any], key: str, what: str) -> Any:

@@ -1,4 +1,0 @@
-# @package _global_
-# ACAC clip-ratio sensitivity on ovcC7 (spec 4.3): replaces the env file's clip_ratio.
-algo:
-  clip_ratio: 0.015
