@@ -1,17 +1,23 @@
-"""Checkpoints: a killed-and-resumed run ends with the same metrics.csv as an uninterrupted one;
-so does one stopped by Ctrl-C/SIGTERM; corrupt or mismatched checkpoints and existing run
-directories are refused."""
+"""Checkpoints and resume: a crashed-and-resumed run ends with the same metrics.csv as an
+uninterrupted one (a toy core, and bp6 / ovcA7 whose pickled numba cores are checkpointed in
+the middle of episodes); so does one stopped by Ctrl-C/SIGTERM; a second Ctrl-C leaves the run
+``interrupted``; a config may resume a checkpoint that predates a new option set to its default."""
 
 import csv
 import json
+import logging
 import os
 import signal
 
+import numpy as np
 import pytest
+import torch
 
-from macmarl.checkpoint import CheckpointError
+import macmarl_envs
+from macmarl.checkpoint import FORMAT, config_differences
 from macmarl.interrupt import StopOnSignal, TrainingInterrupted
-from macmarl.trainer import SimulatedKill, run_training
+from macmarl.trainer import run_training
+from macmarl_envs.overcooked.core import OvercookedCore
 from train_config_helpers import TINY, compose_config
 from train_toy_env import ToyMacroCore
 
@@ -25,12 +31,24 @@ def _rows(path):
         return [{k: v for k, v in row.items() if not k.startswith("time/")} for row in csv.DictReader(f)]
 
 
+class Crash(Exception):
+    """What the test's ``after_iteration`` hook raises to kill a run."""
+
+
+def crash_after(iteration):
+    def hook(counters):
+        if counters["iteration"] >= iteration:
+            raise Crash(f"killed after iteration {counters['iteration']}")
+
+    return hook
+
+
 @pytest.mark.parametrize("collection", ["faithful", "continuous"])
-def test_killed_and_resumed_run_matches_uninterrupted(tmp_path, collection):
+def test_crashed_and_resumed_run_matches_uninterrupted(tmp_path, collection):
     over = TINY + ["train.max_iterations=12", "train.checkpoint_every=3", f"train.collection={collection}"]
     full = run_training(compose_config(over), tmp_path / "full", make_core=make_toy)
-    with pytest.raises(SimulatedKill):
-        run_training(compose_config(over), tmp_path / "killed", make_core=make_toy, kill_after_iterations=7)
+    with pytest.raises(Crash):
+        run_training(compose_config(over), tmp_path / "killed", make_core=make_toy, after_iteration=crash_after(7))
     assert len(_rows(tmp_path / "killed" / "metrics.csv")) == 3  # evals at iterations 2, 4, 6 (ckpt at 6)
     resumed = run_training(compose_config(over + ["resume=true"]), tmp_path / "killed", make_core=make_toy)
     assert resumed.iterations == full.iterations == 12
@@ -38,33 +56,45 @@ def test_killed_and_resumed_run_matches_uninterrupted(tmp_path, collection):
     assert len(a) == 6 and a == b
 
 
-def test_existing_run_dir_is_never_overwritten_silently(tmp_path):
-    over = TINY + ["train.max_iterations=2"]
-    run_training(compose_config(over), tmp_path / "r", make_core=make_toy)
-    with pytest.raises(FileExistsError, match="resume=true"):
-        run_training(compose_config(over), tmp_path / "r", make_core=make_toy)
-    run_training(compose_config(over + ["overwrite=true"]), tmp_path / "r", make_core=make_toy)
+class StaggeredOvercooked(OvercookedCore):
+    """ovcA7's core whose copies' first episodes are cut 0, 3, 6, ... steps short.
+
+    Under a near-random policy no ovcA7 episode ends before its step limit, so every copy would
+    truncate at the same step and each iteration would end between episodes; staggering the
+    first episodes puts the copies' episode ends at different steps.
+    """
+
+    def reset(self, seed=None, options=None):
+        out = super().reset(seed, options)
+        self._t[:] = np.arange(self.num_envs) * 3 % self.max_cycles
+        return out
 
 
-def test_corrupt_checkpoint_is_refused(tmp_path):
-    over = TINY + ["train.max_iterations=2"]
-    run_training(compose_config(over), tmp_path / "r", make_core=make_toy)
-    ckpt = tmp_path / "r" / "checkpoints" / "last.pt"
-    ckpt.write_bytes(ckpt.read_bytes()[:100])
-    with pytest.raises(CheckpointError, match="corrupt"):
-        run_training(compose_config(over + ["resume=true", "train.max_iterations=4"]), tmp_path / "r",
-                     make_core=make_toy)
-    assert ckpt.stat().st_size == 100  # left as it was
+def staggered_ovcA7(num_envs):
+    core = macmarl_envs.make_vec("ovcA7", num_envs=num_envs, max_cycles=20)
+    core.__class__ = StaggeredOvercooked
+    return core
 
 
-def test_mismatched_checkpoint_is_refused(tmp_path):
-    over = TINY + ["train.max_iterations=2"]
-    run_training(compose_config(over), tmp_path / "r", make_core=make_toy)
-    with pytest.raises(CheckpointError, match="algo_config"):
-        run_training(compose_config(over + ["resume=true", "algo.critic_rnn=16"]), tmp_path / "r",
-                     make_core=make_toy)
-    with pytest.raises(CheckpointError, match="seed"):
-        run_training(compose_config(over + ["resume=true", "seed=5"]), tmp_path / "r", make_core=make_toy)
+@pytest.mark.parametrize("env", ["bp6", "ovcA7"])
+def test_resume_from_a_mid_episode_checkpoint_of_a_numba_core_matches_uninterrupted(tmp_path, env):
+    # Continuous collection keeps episodes running across iterations, so the checkpoint at
+    # iteration 4 holds env copies (pickled numba cores) in the middle of their episodes.
+    over = TINY + [f"env={env}", "env.max_len=20", "train.max_iterations=8", "train.checkpoint_every=4",
+                   "train.collection=continuous"]
+    make_core = staggered_ovcA7 if env == "ovcA7" else None  # bp6's episodes end early by themselves
+    full = run_training(compose_config(over), tmp_path / "full", make_core=make_core)
+    with pytest.raises(Crash):
+        run_training(compose_config(over), tmp_path / "killed", make_core=make_core, after_iteration=crash_after(5))
+    ckpt = torch.load(tmp_path / "killed" / "checkpoints" / "last.pt", map_location="cpu", weights_only=False)
+    assert ckpt["counters"]["iteration"] == 4
+    family = "boxpushing" if env == "bp6" else "overcooked"
+    assert type(ckpt["runner"]["core"]).__module__ in (f"macmarl_envs.{family}.core", __name__)
+    assert ((ckpt["runner"]["t"] > 0) & (ckpt["runner"]["t"] < 20)).any(), "no env copy was in mid-episode"
+    resumed = run_training(compose_config(over + ["resume=true"]), tmp_path / "killed", make_core=make_core)
+    assert resumed.iterations == full.iterations == 8
+    a, b = _rows(tmp_path / "full" / "metrics.csv"), _rows(tmp_path / "killed" / "metrics.csv")
+    assert len(a) == 4 and a == b
 
 
 def test_resume_before_first_checkpoint_starts_again(tmp_path):
@@ -72,35 +102,99 @@ def test_resume_before_first_checkpoint_starts_again(tmp_path):
     # resume=true: it starts from the beginning and ends like an uninterrupted run.
     over = TINY + ["train.max_iterations=6", "train.checkpoint_every=100"]
     full = run_training(compose_config(over), tmp_path / "full", make_core=make_toy)
-    with pytest.raises(SimulatedKill):
-        run_training(compose_config(over), tmp_path / "killed", make_core=make_toy, kill_after_iterations=3)
+    with pytest.raises(Crash):
+        run_training(compose_config(over), tmp_path / "killed", make_core=make_toy, after_iteration=crash_after(3))
     assert not (tmp_path / "killed" / "checkpoints" / "last.pt").exists()
     resumed = run_training(compose_config(over + ["resume=true"]), tmp_path / "killed", make_core=make_toy)
     assert resumed.iterations == full.iterations == 6
     assert _rows(tmp_path / "full" / "metrics.csv") == _rows(tmp_path / "killed" / "metrics.csv")
 
 
-def test_finished_run_without_checkpoint_is_not_touched(tmp_path):
+def test_a_larger_budget_continues_a_finished_run(tmp_path):
+    over = TINY + ["train.checkpoint_every=100"]
+    run_training(compose_config(over + ["train.max_iterations=4"]), tmp_path / "r", make_core=make_toy)
+    more = run_training(compose_config(over + ["train.max_iterations=8", "resume=true"]), tmp_path / "r",
+                        make_core=make_toy)
+    assert more.iterations == 8
+    run_training(compose_config(over + ["train.max_iterations=8"]), tmp_path / "full", make_core=make_toy)
+    assert _rows(tmp_path / "r" / "metrics.csv") == _rows(tmp_path / "full" / "metrics.csv")
+
+
+def _checkpoint_without(path, key):
+    """Rewrite the checkpoint at ``path`` as a version without the option ``key`` would have written it."""
+    data = torch.load(path, map_location="cpu", weights_only=False)
+    group, name = key.split(".")
+    del data["config"][group][name]
+    torch.save(data, path)
+
+
+def test_an_option_newer_than_the_checkpoint_resumes_at_its_default_and_is_refused_otherwise(tmp_path):
     over = TINY + ["train.max_iterations=2"]
     run_training(compose_config(over), tmp_path / "r", make_core=make_toy)
-    (tmp_path / "r" / "checkpoints" / "last.pt").unlink()
-    with pytest.raises(FileExistsError, match="finished"):
-        run_training(compose_config(over + ["resume=true"]), tmp_path / "r", make_core=make_toy)
-    assert (tmp_path / "r" / "metrics.csv").exists()
+    _checkpoint_without(tmp_path / "r" / "checkpoints" / "last.pt", "algo.grad_clip_norm")
+    from macmarl.checkpoint import CheckpointError
+
+    with pytest.raises(CheckpointError, match=r"algo.grad_clip_norm: checkpoint has no such setting .*config 0.5"):
+        run_training(compose_config(over + ["train.max_iterations=4", "resume=true", "algo.grad_clip_norm=0.5"]),
+                     tmp_path / "r", make_core=make_toy)
+    result = run_training(compose_config(over + ["train.max_iterations=4", "resume=true"]), tmp_path / "r",
+                          make_core=make_toy)
+    assert result.iterations == 4
+
+
+def test_checkpoints_of_the_previous_layout_resume(tmp_path):
+    # Checkpoints written before the full config was stored (runs in progress on this machine)
+    # carry env, algo, seed and the run-shaping train settings in their meta only.
+    over = TINY + ["train.max_iterations=2"]
+    run_training(compose_config(over), tmp_path / "r", make_core=make_toy)
+    path = tmp_path / "r" / "checkpoints" / "last.pt"
+    data = torch.load(path, map_location="cpu", weights_only=False)
+    config = data.pop("config")
+    assert data["meta"]["algo_config"] == config["algo"] and data["meta"]["env_config"] == config["env"]
+    torch.save(data, path)
+    assert run_training(compose_config(over + ["train.max_iterations=4", "resume=true"]), tmp_path / "r",
+                        make_core=make_toy).iterations == 4
+    from macmarl.checkpoint import CheckpointError
+
+    torch.save(data, path)
+    with pytest.raises(CheckpointError, match=r"train.n_env: checkpoint 4, config 8"):
+        run_training(compose_config(over + ["resume=true", "train.n_env=8", "train.max_iterations=6"]),
+                     tmp_path / "r", make_core=make_toy)
+
+
+def test_config_differences_name_each_key_and_allow_what_may_change():
+    defaults = {"seed": 0, "total_timesteps": 10, "algo": {"actor_rnn": 32, "new": 1}, "env": {"kwargs": {}}}
+    saved = {"seed": 0, "total_timesteps": 10, "algo": {"actor_rnn": 32, "gone": 3}, "env": {"kwargs": {"a": 1}}}
+    same = {"seed": 0, "total_timesteps": 99, "algo": {"actor_rnn": 32, "new": 1}, "env": {"kwargs": {"a": 1}}}
+    assert config_differences(saved, same, defaults) == []
+    other = {"seed": 1, "total_timesteps": 10, "algo": {"actor_rnn": 64, "new": 2}, "env": {"kwargs": {}}}
+    assert config_differences(saved, other, defaults) == [
+        "seed: checkpoint 0, config 1", "algo.actor_rnn: checkpoint 32, config 64",
+        "algo.new: checkpoint has no such setting (written before it existed), config 2",
+        "env.kwargs: checkpoint {'a': 1}, config {}"]
+
+
+def test_checkpoints_keep_their_format_tag(tmp_path):
+    run_training(compose_config(TINY + ["train.max_iterations=2"]), tmp_path / "r", make_core=make_toy)
+    data = torch.load(tmp_path / "r" / "checkpoints" / "last.pt", map_location="cpu", weights_only=False)
+    assert data["format"] == FORMAT and data["config"]["algo"]["actor_rnn"] == 8
 
 
 class SignalAtStep(ToyMacroCore):
-    """Sends ``signum`` to this process at its ``at``-th step call (as Ctrl-C or ``kill`` would)."""
+    """Sends ``signum`` to this process at each of its ``at`` step calls (as Ctrl-C or ``kill`` would)."""
 
     def __init__(self, num_envs, signum, at):
         super().__init__(num_envs=num_envs, max_cycles=20)
-        self.signum, self.at, self.calls = signum, at, 0
+        self.signum, self.at, self.calls = signum, tuple(at), 0
 
     def step(self, actions):
         self.calls += 1
-        if self.calls == self.at:
+        if self.calls in self.at:
             os.kill(os.getpid(), self.signum)
         return super().step(actions)
+
+    def __getstate__(self):
+        return {**self.__dict__, "at": ()}  # the copy a checkpoint restores sends nothing
 
 
 @pytest.fixture
@@ -115,19 +209,22 @@ def default_signal_handling():
 
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
-def test_signal_stops_at_iteration_end_with_checkpoint_and_resumes_exactly(tmp_path, signum,
+def test_signal_stops_at_iteration_end_with_checkpoint_and_resumes_exactly(tmp_path, signum, caplog,
                                                                           default_signal_handling):
     over = TINY + ["train.max_iterations=12", "train.checkpoint_every=100"]
     full = run_training(compose_config(over), tmp_path / "full", make_core=make_toy)
     cores = []
 
     def make_signalling(num_envs):
-        cores.append(SignalAtStep(num_envs, signum, at=150))
+        cores.append(SignalAtStep(num_envs, signum, at=[150]))
         return cores[-1]
 
     before = signal.getsignal(signum)
-    with pytest.raises(TrainingInterrupted, match=f"stopped by {signal.Signals(signum).name}") as stop:
-        run_training(compose_config(over), tmp_path / "stopped", make_core=make_signalling)
+    with caplog.at_level(logging.WARNING, logger="macmarl"):
+        with pytest.raises(TrainingInterrupted, match=f"stopped by {signal.Signals(signum).name}") as stop:
+            run_training(compose_config(over), tmp_path / "stopped", make_core=make_signalling)
+    acknowledged = "press Ctrl-C again to stop now" if signum == signal.SIGINT else "a second SIGTERM stops now"
+    assert sum(acknowledged in r.getMessage() for r in caplog.records) == 1
     assert stop.value.exit_code == 128 + signum
     assert signal.getsignal(signum) is before  # handlers put back
     status = json.loads((tmp_path / "stopped" / "status.json").read_text())
@@ -138,6 +235,22 @@ def test_signal_stops_at_iteration_end_with_checkpoint_and_resumes_exactly(tmp_p
     resumed = run_training(compose_config(over + ["resume=true"]), tmp_path / "stopped", make_core=make_toy)
     assert resumed.iterations == full.iterations == 12
     assert _rows(tmp_path / "full" / "metrics.csv") == _rows(tmp_path / "stopped" / "metrics.csv")
+
+
+def test_a_second_ctrl_c_stops_at_once_and_leaves_the_run_interrupted(tmp_path, default_signal_handling):
+    over = TINY + ["train.max_iterations=12", "train.checkpoint_every=2"]
+    cores = []
+
+    def make_signalling(num_envs):
+        cores.append(SignalAtStep(num_envs, signal.SIGINT, at=[150, 151]))
+        return cores[-1]
+
+    with pytest.raises(KeyboardInterrupt):
+        run_training(compose_config(over), tmp_path / "r", make_core=make_signalling)
+    assert cores[0].calls == 151  # stopped inside the step, not at the end of the iteration
+    status = json.loads((tmp_path / "r" / "status.json").read_text())
+    assert status["status"] == "interrupted" and "second Ctrl-C" in status["error"]
+    assert run_training(compose_config(over + ["resume=true"]), tmp_path / "r", make_core=make_toy).iterations == 12
 
 
 def test_second_signal_takes_its_usual_effect(default_signal_handling):

@@ -23,18 +23,13 @@ from pathlib import Path
 
 import pytest
 
-try:
-    import macmarl.train  # noqa: F401  (the Hydra app these tests launch)
-except ImportError as exc:  # pragma: no cover - only while the trainer is missing
-    pytest.skip(f"macmarl.train cannot be imported ({exc}); the sweep tests need the trainer",
-                allow_module_level=True)
-
+import macmarl.train  # noqa: F401  (the Hydra app these tests launch: a broken app fails here, loudly)
 from hydra_plugins.macmarl_launchers.resuming_submitit import ResumingLocalLauncher, with_resume
 from macmarl.report import build_report
 
 REPO = Path(__file__).resolve().parents[1]
 SMOKE = ["experiment=smoke", "logger=disabled", "env=bp6", "algo=acac"]
-RUN_FILES = ("metrics.csv", "config.yaml", "status.json", "checkpoints")
+RUN_FILES = ("metrics.csv", "config.yaml", "status.json", "checkpoints", "train.log", ".hydra")
 
 
 def train_command(sweep_dir: Path, *overrides: str) -> list[str]:

@@ -75,13 +75,6 @@ def test_run_directory_outputs(tmp_path):
     assert (tmp_path / "run" / "checkpoints" / "last.pt").exists()
 
 
-def test_failed_run_writes_failed_status(tmp_path):
-    with pytest.raises(ValueError, match="eval_freq"):
-        run_training(compose_config(TINY + ["train.eval_freq=2"]), tmp_path / "bad")
-    status = json.loads((tmp_path / "bad" / "status.json").read_text())
-    assert status["status"] == "failed" and "eval_freq" in status["error"]
-
-
 def test_module_entry_point_runs_smoke(tmp_path):
     env = dict(os.environ, PYTHONPATH=str(ROOT / "src"), WANDB_MODE="disabled")
     out = subprocess.run(
@@ -113,6 +106,7 @@ def test_sigint_to_the_cli_checkpoints_exits_130_and_resume_continues(tmp_path):
     assert proc.returncode == 130, out[-2000:]
     status = json.loads((run_dir / "status.json").read_text())
     assert status["status"] == "interrupted" and status["timesteps"] > 0
+    assert "stopping at the end of this iteration, with a checkpoint; press Ctrl-C again to stop now" in out
     assert "stopped by SIGINT" in out
     rows = len(read_metrics(run_dir / "metrics.csv"))
     done = subprocess.run(argv[:-2] + [f"total_timesteps={status['timesteps'] + 400}", "resume=true"],
@@ -122,12 +116,35 @@ def test_sigint_to_the_cli_checkpoints_exits_130_and_resume_continues(tmp_path):
     assert len(read_metrics(run_dir / "metrics.csv")) > rows
 
 
-def test_progress_lines_give_the_time_left_at_the_pace_since_start(monkeypatch):
+def test_progress_measures_the_pace_from_the_first_evaluation(monkeypatch):
     from macmarl import metrics
 
-    clock = iter([100.0, 700.0, 700.0, 700.0])  # created at t=100 s, then asked 10 minutes later
-    monkeypatch.setattr(metrics.time, "monotonic", lambda: next(clock))
-    progress = metrics.Progress("lines", total=10_000, initial=2_000, label="x")  # resumed at 2,000
-    assert progress.eta(4_000) == "30m"  # 2,000 steps in 10 min; 6,000 left
-    assert progress.eta(2_100) == "13h10m"  # 100 steps in 10 min; 7,900 left
-    assert progress.eta(2_000) == "?"  # no progress yet
+    now = [100.0]
+    monkeypatch.setattr(metrics.time, "monotonic", lambda: now[0])
+    progress = metrics.Progress("none", total=10_000, initial=2_000, label="x")  # resumed at 2,000
+    now[0] = 700.0  # start-up took 10 minutes: it does not count
+    progress.update({"timesteps": 2_500, "eval/return_mean": 0.0})
+    assert progress.eta(2_500) == "?"  # no interval measured yet
+    now[0] = 760.0
+    assert progress.rate(4_500) == 2_000 / 60
+    assert progress.eta(4_500) == "3m"  # 5,500 left at 33.3 steps/s: 165 s
+    now[0] = 700.0 + 3 * 3600
+    assert progress.eta(3_500) == "19h30m"  # 1,000 steps in 3 h; 6,500 left: 1,170 min
+
+
+def test_progress_bar_shows_one_rate_and_fills_to_a_run_past_its_total(monkeypatch):
+    from macmarl import metrics
+
+    now = [0.0]
+    monkeypatch.setattr(metrics.time, "monotonic", lambda: now[0])
+    progress = metrics.Progress("bar", total=1_000, initial=0, label="bp6/acac/seed0")
+    row = {"eval/return_mean": 1.5}
+    progress.update({**row, "timesteps": 400})
+    now[0] = 10.0
+    progress.update({**row, "timesteps": 1_100})  # the last iteration went past the total
+    bar = progress._bar
+    assert (bar.n, bar.total) == (1_100, 1_100)
+    text = str(bar)
+    assert "1100/1100" in text and "return 1.50, 70 steps/s, eta 0m" in text
+    assert text.count("steps/s") == 1 and "sps" not in text and "it/s" not in text
+    progress.close()

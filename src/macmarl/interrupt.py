@@ -2,8 +2,9 @@
 
 :class:`StopOnSignal` turns the first SIGINT or SIGTERM into a request that the training loop
 reads at its next iteration boundary, where the learner, runner and metrics agree with each
-other, so the checkpoint written there loses nothing that was finished. The first signal
-restores the previous handlers, so a second Ctrl-C (or ``kill``) stops the process at once.
+other, so the checkpoint written there loses nothing that was finished. The first signal is
+acknowledged on the log and restores the previous handlers, so a second Ctrl-C (or ``kill``)
+stops the process at once (the trainer then records the run as ``interrupted``).
 Only signals that still have their default handling are taken over: one that is ignored
 (SIGINT in a background job) or already handled by someone else (submitit's SIGTERM handler
 in a Slurm job, which must see preemption) is left alone. Handlers can only be installed from
@@ -12,12 +13,18 @@ the main thread; elsewhere (a thread-pool launcher) nothing is installed.
 
 from __future__ import annotations
 
+import logging
 import signal
 import threading
 from types import FrameType, TracebackType
 from typing import Any
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+ACKNOWLEDGEMENTS = {
+    signal.SIGINT: "Ctrl-C: stopping at the end of this iteration, with a checkpoint; press Ctrl-C again to stop now",
+    signal.SIGTERM: "SIGTERM: stopping at the end of this iteration, with a checkpoint; a second SIGTERM stops now",
+}
+log = logging.getLogger("macmarl")
 
 
 class TrainingInterrupted(Exception):
@@ -74,3 +81,5 @@ class StopOnSignal:
     def _handle(self, signum: int, frame: FrameType | None) -> None:
         self.signum = signum
         self.restore()  # a second signal takes its usual, immediate effect
+        log.warning(ACKNOWLEDGEMENTS.get(signum, f"{signal.Signals(signum).name}: stopping at the end of this "
+                                                 "iteration, with a checkpoint"))

@@ -10,7 +10,9 @@ import os
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
+
+from macmarl.rundir import RunRefused
 
 log = logging.getLogger("macmarl")
 
@@ -41,24 +43,30 @@ def read_metrics(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(f))
 
 
-class MetricsCSV:
-    """Appends rows to ``metrics.csv``; on resume keeps only the first ``keep_rows`` rows."""
+def read_history(path: Path, keep_rows: int) -> list[dict[str, str]]:
+    """The first ``keep_rows`` rows of a resumed run's ``metrics.csv``: those its checkpoint had written.
 
-    def __init__(self, path: Path, keep_rows: int | None = None):
+    Rows after them were logged after the checkpoint, by the part of the run that the resume
+    repeats; the resumed run writes them again. Fewer rows than ``keep_rows`` is refused.
+    """
+    rows = read_metrics(path) if keep_rows and path.exists() else []
+    if len(rows) < keep_rows:
+        raise RunRefused(f"{path} has {len(rows)} rows but the run's checkpoint had written {keep_rows}: the run "
+                         "directory is inconsistent; refusing to resume (overwrite=true starts the run again)")
+    return rows[:keep_rows]
+
+
+class MetricsCSV:
+    """Writes ``metrics.csv`` anew with the rows of ``history`` (see :func:`read_history`), then appends."""
+
+    def __init__(self, path: Path, history: Sequence[dict[str, str]] = ()):
         self.path = path
-        rows = []
-        if keep_rows is not None and path.exists():
-            rows = read_metrics(path)
-            if len(rows) < keep_rows:
-                raise RuntimeError(f"{path} has {len(rows)} rows but the checkpoint expects {keep_rows}; "
-                                   "the run directory is inconsistent")
-            rows = rows[:keep_rows]
-        self.rows = len(rows)
+        self.rows = len(history)
         tmp = path.with_name(path.name + ".tmp")
         with open(tmp, "w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=METRIC_COLUMNS)
+            writer = csv.DictWriter(f, fieldnames=METRIC_COLUMNS, restval="")
             writer.writeheader()
-            writer.writerows(rows)
+            writer.writerows(history)
         os.replace(tmp, path)
         self._file = open(path, "a", newline="")
         self._writer = csv.DictWriter(self._file, fieldnames=METRIC_COLUMNS)
@@ -76,35 +84,56 @@ class MetricsCSV:
 
 
 class Progress:
-    """tqdm bar on an interactive terminal (or ``mode="bar"``), log lines otherwise."""
+    """Console progress at each evaluation: a tqdm bar on an interactive terminal (or ``mode="bar"``),
+    log lines otherwise (``"none"``: nothing).
+
+    The rate and the time left are measured from the first evaluation this process logs, so
+    start-up (imports, JIT compilation) and a resumed run's earlier work do not skew them; the
+    first evaluation has no estimate yet (``eta ?``). The bar shows that one rate; a run that
+    ends past its total (it stops at an evaluation) fills the bar to its real count.
+    """
 
     def __init__(self, mode: str, total: int, initial: int, label: str):
         self.mode = mode if mode != "auto" else ("bar" if sys.stderr.isatty() else "lines")
         self.label = label
-        self.total, self.initial, self._start = int(total), int(initial), time.monotonic()
+        self.total = int(total)
+        self._first: tuple[float, int] | None = None  # (time, timesteps) of the first evaluation seen
         self._bar = None
         if self.mode == "bar":
             from tqdm import tqdm
 
-            self._bar = tqdm(total=total, initial=initial, unit="step", desc=label, dynamic_ncols=True)
+            self._bar = tqdm(total=self.total, initial=int(initial), desc=label, dynamic_ncols=True,
+                             bar_format="{desc} {percentage:3.0f}%|{bar}| {n_fmt}/{total_fmt} [{elapsed}{postfix}]")
 
     def update(self, row: dict[str, Any]) -> None:
-        ret = row["eval/return_mean"]
+        timesteps, ret = int(row["timesteps"]), row["eval/return_mean"]
+        if self._first is None:
+            self._first = (time.monotonic(), timesteps)
         if self._bar is not None:
-            self._bar.n = min(int(row["timesteps"]), self._bar.total)
-            self._bar.set_postfix(ret=f"{ret:.2f}", sps=f"{row['time/sps']:.0f}", refresh=True)
+            rate = self.rate(timesteps)
+            self._bar.total = max(self.total, timesteps)
+            self._bar.n = timesteps
+            self._bar.set_postfix_str(f"return {ret:.2f}, {'?' if rate is None else f'{rate:.0f}'} steps/s, "
+                                      f"eta {self.eta(timesteps)}", refresh=True)
         elif self.mode == "lines":
             log.info("%s it %d timesteps %d/%d return %.3f (disc %.3f) eps %.3f sps %.0f eta %s", self.label,
-                     row["iteration"], row["timesteps"], self.total, ret, row["eval/disc_return_mean"],
-                     row["charts/epsilon"], row["time/sps"], self.eta(int(row["timesteps"])))
+                     row["iteration"], timesteps, self.total, ret, row["eval/disc_return_mean"],
+                     row["charts/epsilon"], row["time/sps"], self.eta(timesteps))
+
+    def rate(self, timesteps: int) -> float | None:
+        """Timesteps per second since the first evaluation; ``None`` before there is a measured interval."""
+        if self._first is None:
+            return None
+        t0, done0 = self._first
+        elapsed = time.monotonic() - t0
+        return (timesteps - done0) / elapsed if elapsed > 0 and timesteps > done0 else None
 
     def eta(self, timesteps: int) -> str:
-        """Time left at this process's pace so far (a resumed run counts from its resume), as ``1h02m``."""
-        done, elapsed = timesteps - self.initial, time.monotonic() - self._start
-        if done <= 0 or elapsed <= 0:
+        """Time left at the measured rate, as ``1h02m`` or ``7m``; ``?`` while there is no rate."""
+        rate = self.rate(timesteps)
+        if rate is None:
             return "?"
-        left_s = max(0, self.total - timesteps) * elapsed / done
-        hours, minutes = divmod(int(round(left_s / 60)), 60)
+        hours, minutes = divmod(int(round(max(0, self.total - timesteps) / rate / 60)), 60)
         return f"{hours}h{minutes:02d}m" if hours else f"{minutes}m"
 
     def close(self) -> None:

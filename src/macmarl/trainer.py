@@ -2,16 +2,17 @@
 
 :func:`run_training` is what the Hydra app calls; it takes a resolved config (a DictConfig
 of :class:`~macmarl.config.ExperimentConfig`) and a run directory. ``make_core`` lets tests
-and users pass their own env cores (``lambda num_envs: VecEnvCore``).
+and users pass their own env cores (``lambda num_envs: VecEnvCore``). A start is checked
+whole before anything is written (see :func:`run_training`); the run directory's rules are in
+:mod:`macmarl.rundir`.
 """
 
 from __future__ import annotations
 
-import json
 import logging
-import shutil
 import time
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, Callable
 
@@ -21,20 +22,18 @@ from omegaconf import DictConfig, OmegaConf
 
 from macmarl.algorithms import build_learner
 from macmarl.buffer import build_batch
-from macmarl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from macmarl.checkpoint import CheckpointError, config_differences, read_checkpoint, save_checkpoint, saved_config
+from macmarl.config import ExperimentConfig, validate_config
 from macmarl.interrupt import StopOnSignal, TrainingInterrupted
-from macmarl.metrics import MetricsCSV, Progress, WandbLogger, write_status
+from macmarl.metrics import METRIC_COLUMNS, MetricsCSV, Progress, WandbLogger, read_history, read_metrics, write_status
+from macmarl.policy import actor_checkpoint
+from macmarl.rundir import CHECKPOINT, RunRefused, clear_run_files, plan_start, read_status
 from macmarl.runner import Runner
 from macmarl_envs.core import VecEnvCore
 
 log = logging.getLogger("macmarl")
 
-RUN_FILES = ("metrics.csv", "status.json", "checkpoints", "config.yaml")
 EVAL_SEED_OFFSET = 1_000_003  # evaluation copies draw from generators disjoint from training copies
-
-
-class SimulatedKill(RuntimeError):
-    """Raised by the ``kill_after_iterations`` test hook."""
 
 
 @dataclass
@@ -55,6 +54,11 @@ def _value(x: Any) -> Any:
     return getattr(x, "value", x)
 
 
+def plain_config(cfg: DictConfig) -> dict[str, Any]:
+    """``cfg`` resolved into plain dicts, lists and values (enums as their names), as checkpoints store it."""
+    return OmegaConf.to_container(cfg, resolve=True, enum_to_str=True)
+
+
 def default_core_factory(cfg: DictConfig) -> Callable[[int], VecEnvCore]:
     import macmarl_envs
 
@@ -63,31 +67,6 @@ def default_core_factory(cfg: DictConfig) -> Callable[[int], VecEnvCore]:
                                      **OmegaConf.to_container(cfg.env.kwargs))
 
     return make
-
-
-def prepare_run_dir(run_dir: Path, resume: bool, overwrite: bool) -> bool:
-    """Create ``run_dir``; returns whether to resume. Refuses to clobber earlier work."""
-    run_dir.mkdir(parents=True, exist_ok=True)
-    existing = [name for name in RUN_FILES if (run_dir / name).exists()]
-    ckpt = run_dir / "checkpoints" / "last.pt"
-    if resume:
-        if ckpt.exists():
-            return True
-        if _last_status(run_dir).get("status") == "finished":
-            raise FileExistsError(f"{run_dir} is marked finished but has no checkpoint ({ckpt} missing); "
-                                  "refusing to touch it: use overwrite=true to start again")
-        # Killed before its first checkpoint (e.g. a preempted Slurm job): nothing finished is lost
-        # by starting again, and the same seed reproduces the rows it had written.
-        if existing:
-            log.warning("%s has no checkpoint yet; resume=true starts the run from the beginning", run_dir)
-        overwrite = True
-    if existing and not overwrite:
-        raise FileExistsError(f"run directory {run_dir} already holds {existing}; pass resume=true to continue "
-                              "it, overwrite=true to replace it, or choose another run_dir/seed")
-    for name in existing:
-        path = run_dir / name
-        shutil.rmtree(path) if path.is_dir() else path.unlink()
-    return False
 
 
 def _checkpoint_meta(cfg: DictConfig, core: VecEnvCore) -> dict[str, Any]:
@@ -108,39 +87,134 @@ def _setup_torch(cfg: DictConfig) -> None:
     torch.manual_seed(int(cfg.seed))
 
 
-def run_training(cfg: DictConfig, run_dir: str | Path, make_core: Callable[[int], VecEnvCore] | None = None,
-                 kill_after_iterations: int | None = None) -> TrainResult:
-    """Train one (env, algo, seed) run into ``run_dir`` (see the module docstring)."""
-    run_dir = Path(run_dir)
-    resume = prepare_run_dir(run_dir, bool(cfg.resume), bool(cfg.overwrite))
-    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
-    env_name, algo_name, seed = cfg.env.name, cfg.algo.name, int(cfg.seed)
-    write_status(run_dir, "running", env_name, algo_name, seed, 0, 0.0)
+def _budget_left(cfg: DictConfig, counters: dict[str, Any]) -> bool:
+    """Whether the run has training left: below ``total_timesteps`` and ``train.max_iterations``."""
+    max_it = int(cfg.train.max_iterations)
+    return counters["timesteps"] < int(cfg.total_timesteps) and (max_it <= 0 or counters["iteration"] < max_it)
+
+
+@lru_cache(maxsize=1)
+def _schema_defaults() -> dict[str, Any]:
+    return plain_config(OmegaConf.structured(ExperimentConfig))
+
+
+def _resume_checkpoint(cfg: DictConfig, run_dir: Path) -> dict[str, Any]:
+    """The run's checkpoint, refused when unreadable or written with settings ``cfg`` does not share."""
+    path = run_dir / CHECKPOINT
+    data = read_checkpoint(path)
+    diffs = config_differences(saved_config(data), plain_config(cfg), _schema_defaults())
+    if diffs:
+        raise CheckpointError(f"checkpoint {path} was written with other settings ({'; '.join(diffs)}); resume with "
+                              "the run's own settings, or start a new run (another run_dir or seed, or overwrite=true)")
+    return data
+
+
+def _finished_result(run_dir: Path, data: dict[str, Any] | None) -> TrainResult:
+    """The result of a finished run, from its checkpoint or, lacking one, its last metrics row."""
+    if data is not None:
+        c = data["counters"]
+        return TrainResult(run_dir, c["iteration"], c["timesteps"], c["env_steps"], c["wall_s"], c["last_return"])
+    status = read_status(run_dir)
+    rows = read_metrics(run_dir / "metrics.csv") if (run_dir / "metrics.csv").is_file() else []
+    last = rows[-1] if rows else {}
+    return TrainResult(run_dir, int(last.get("iteration", 0)), int(status.get("timesteps", 0)),
+                       int(last.get("env_steps", 0)), float(status.get("wall_s", 0.0)),
+                       float(last.get("eval/return_mean", "nan")))
+
+
+def _load_run_state(data: dict[str, Any], path: Path, meta: dict[str, Any], learner: Any, runner: Runner,
+                    evaluator: Runner) -> None:
+    """Load a checkpoint's networks, runner and random states; :class:`CheckpointError` when they do not fit."""
+    saved = data.get("meta", {})
+    diffs = [f"{k}: checkpoint {saved.get(k)}, env core {meta[k]}" for k in ("n_agents", "obs_dim", "n_actions")
+             if saved.get(k) != meta[k]]
+    if diffs:
+        raise CheckpointError(f"checkpoint {path} was written for another env ({'; '.join(diffs)})")
     try:
-        return _train(cfg, run_dir, resume, make_core or default_core_factory(cfg), kill_after_iterations)
-    except SimulatedKill:
+        learner.load_state_dict(data["learner"])
+        runner.load_state_dict(data["runner"])
+        evaluator.load_state_dict(data["evaluator"])
+        torch.set_rng_state(data["torch_rng"])
+    except (KeyError, RuntimeError, TypeError, ValueError) as exc:
+        reason = (str(exc).strip().splitlines() or [""])[0]
+        raise CheckpointError(f"checkpoint {path} does not fit this run ({type(exc).__name__}: {reason})") from exc
+
+
+def run_training(cfg: DictConfig, run_dir: str | Path, make_core: Callable[[int], VecEnvCore] | None = None, *,
+                 on_start: Callable[[Path], None] | None = None,
+                 after_iteration: Callable[[dict[str, Any]], None] | None = None) -> TrainResult:
+    """Train one (env, algo, seed) run into ``run_dir``; ``resume=true`` continues it from its checkpoint.
+
+    Everything is checked before anything is written: the config
+    (:func:`~macmarl.config.validate_config`), the run directory
+    (:func:`~macmarl.rundir.plan_start`), the checkpoint (readable, written with the same
+    settings), the config, the env cores and the learner. A refused start raises
+    :class:`~macmarl.rundir.RunRefused` (a bad value: its ``ValueError`` as the cause) and
+    leaves every file of the run as it was. Resuming a finished run whose budget is spent
+    changes nothing and returns its result. ``on_start(run_dir)`` is called once the start is
+    accepted (the app writes Hydra's files there); ``after_iteration(counters)`` after each
+    iteration and its checkpoint, if any (an exception it raises ends the run like a crash).
+    """
+    run_dir = Path(run_dir)
+    try:
+        validate_config(cfg)
+    except ValueError as exc:
+        raise RunRefused(str(exc)) from exc
+    plan = plan_start(run_dir, bool(cfg.resume), bool(cfg.overwrite))
+    data = _resume_checkpoint(cfg, run_dir) if plan.resume else None
+    if plan.finished and (data is None or not _budget_left(cfg, data["counters"])):
+        result = _finished_result(run_dir, data)
+        log.info("%s is already finished (%d timesteps): nothing to do; raise total_timesteps to train it further",
+                 run_dir, result.timesteps)
+        return result
+    env_name, algo_name, seed = cfg.env.name, cfg.algo.name, int(cfg.seed)
+    started = False
+
+    def begin() -> None:
+        """The start is accepted: replace what it replaces, then write the run's first files."""
+        nonlocal started
+        started = True
+        clear_run_files(run_dir, plan.clear)
+        run_dir.mkdir(parents=True, exist_ok=True)
+        if on_start is not None:
+            on_start(run_dir)
+        (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+        done = data["counters"] if data is not None else {"timesteps": 0, "wall_s": 0.0}
+        write_status(run_dir, "running", env_name, algo_name, seed, done["timesteps"], done["wall_s"])
+        if data is not None:
+            log.info("resumed %s at iteration %d (timesteps %d)", run_dir, done["iteration"], done["timesteps"])
+
+    try:
+        return _train(cfg, run_dir, data, make_core or default_core_factory(cfg), begin, after_iteration)
+    except ValueError as exc:
+        if not started:
+            raise RunRefused(str(exc)) from exc
+        _record_end(run_dir, cfg, "failed", f"{type(exc).__name__}: {exc}")
         raise
     except TrainingInterrupted as exc:
-        write_status(run_dir, "interrupted", env_name, algo_name, seed, exc.timesteps,
-                     _last_status(run_dir).get("wall_s", 0.0), str(exc))
+        _record_end(run_dir, cfg, "interrupted", str(exc), exc.timesteps)
+        raise
+    except KeyboardInterrupt:  # a second Ctrl-C: stopped at once, the last checkpoint stands
+        if started:
+            _record_end(run_dir, cfg, "interrupted", "stopped at once by a second Ctrl-C; resume=true continues "
+                                                     "from the last checkpoint (or starts again if there is none)")
         raise
     except BaseException as exc:
-        last = _last_status(run_dir)
-        write_status(run_dir, "failed", env_name, algo_name, seed, last.get("timesteps", 0), last.get("wall_s", 0.0),
-                     f"{type(exc).__name__}: {exc}")
+        if started:
+            _record_end(run_dir, cfg, "failed", f"{type(exc).__name__}: {exc}")
         raise
 
 
-def _last_status(run_dir: Path) -> dict[str, Any]:
-    """The progress recorded in ``status.json`` (updated at every evaluation), or ``{}``."""
-    try:
-        return json.loads((run_dir / "status.json").read_text())
-    except (OSError, ValueError):
-        return {}
+def _record_end(run_dir: Path, cfg: DictConfig, status: str, error: str, timesteps: int | None = None) -> None:
+    """Write the final ``status.json`` of a run that stopped early, keeping its recorded progress."""
+    last = read_status(run_dir)
+    write_status(run_dir, status, cfg.env.name, cfg.algo.name, int(cfg.seed),
+                 last.get("timesteps", 0) if timesteps is None else timesteps, last.get("wall_s", 0.0), error)
 
 
-def _train(cfg: DictConfig, run_dir: Path, resume: bool, make_core: Callable[[int], VecEnvCore],
-           kill_after: int | None) -> TrainResult:
+def _train(cfg: DictConfig, run_dir: Path, data: dict[str, Any] | None, make_core: Callable[[int], VecEnvCore],
+           begin: Callable[[], None], after_iteration: Callable[[dict[str, Any]], None] | None) -> TrainResult:
+    """Build, check, ``begin()``, train: nothing before ``begin()`` writes a file."""
     _setup_torch(cfg)
     tc, ac = cfg.train, cfg.algo
     eval_every = int(tc.eval_freq) - int(tc.eval_freq) % int(tc.train_freq)
@@ -154,29 +228,30 @@ def _train(cfg: DictConfig, run_dir: Path, resume: bool, make_core: Callable[[in
     train_core.reset(seed=seed)
     eval_core.reset(seed=seed + EVAL_SEED_OFFSET)
     learner = build_learner(ac, train_core.n_agents, train_core.obs_dim, train_core.n_actions,
-                            int(cfg.env.max_len), gamma)
+                            int(cfg.env.max_len), gamma, precision=tc.precision, device=tc.device)
     runner = Runner(train_core, learner.actor, np.random.default_rng(seed), gamma, _value(tc.collection))
     evaluator = Runner(eval_core, learner.actor, np.random.default_rng(seed + EVAL_SEED_OFFSET), gamma,
                        "faithful", record=False)
     meta = _checkpoint_meta(cfg, train_core)
-    ckpt_path = run_dir / "checkpoints" / "last.pt"
+    ckpt_path = run_dir / CHECKPOINT
+    best_path = run_dir / "checkpoints" / "best.pt"  # the actor at the best evaluation, for macmarl-eval
     counters = {"iteration": 0, "epi_count": 0, "counted_steps": 0, "timesteps": 0, "env_steps": 0,
-                "episodes": 0, "wall_s": 0.0, "metric_rows": 0, "last_return": float("nan")}
+                "episodes": 0, "wall_s": 0.0, "metric_rows": 0, "last_return": float("nan"),
+                "best_return": float("-inf")}
     last_stats: dict[str, float] = {}
-    if resume:
-        data = load_checkpoint(ckpt_path, meta)
-        learner.load_state_dict(data["learner"])
-        runner.load_state_dict(data["runner"])
-        evaluator.load_state_dict(data["evaluator"])
-        torch.set_rng_state(data["torch_rng"])
+    history: list[dict[str, str]] = []
+    if data is not None:
+        _load_run_state(data, ckpt_path, meta, learner, runner, evaluator)
         counters.update(data["counters"])
         last_stats = data["last_stats"]
-        log.info("resumed %s at iteration %d (timesteps %d)", run_dir, counters["iteration"], counters["timesteps"])
-    metrics = MetricsCSV(run_dir / "metrics.csv", keep_rows=counters["metric_rows"] if resume else None)
+        history = read_history(run_dir / "metrics.csv", counters["metric_rows"])
+    begin()
+    metrics = MetricsCSV(run_dir / "metrics.csv", history)
     label = f"{cfg.env.name}/{cfg.algo.name}/seed{seed}"
     progress = Progress(_value(cfg.logger.progress), int(cfg.total_timesteps), int(counters["timesteps"]), label)
+    resolved = plain_config(cfg)
     wandb = WandbLogger(_value(cfg.logger.wandb_mode), cfg.logger.wandb_project, cfg.logger.wandb_group, label,
-                        run_dir, OmegaConf.to_container(cfg, resolve=True, enum_to_str=True))
+                        run_dir, resolved)
     start = time.perf_counter()
     wall0 = counters["wall_s"]
 
@@ -184,15 +259,14 @@ def _train(cfg: DictConfig, run_dir: Path, resume: bool, make_core: Callable[[in
         counters["wall_s"] = wall0 + time.perf_counter() - start
         counters["metric_rows"] = metrics.rows
         save_checkpoint(ckpt_path, {
-            "meta": meta, "learner": learner.state_dict(), "runner": runner.state_dict(),
+            "meta": meta, "config": resolved, "learner": learner.state_dict(), "runner": runner.state_dict(),
             "evaluator": evaluator.state_dict(), "torch_rng": torch.get_rng_state(),
             "counters": dict(counters), "last_stats": last_stats,
         })
 
-    max_it = int(tc.max_iterations)
     stop = StopOnSignal().install()
     try:
-        while counters["timesteps"] < int(cfg.total_timesteps) and (max_it <= 0 or counters["iteration"] < max_it):
+        while _budget_left(cfg, counters):
             eps = linear_schedule(counters["epi_count"], ac.eps_start, ac.eps_end, ac.eps_stable_at)
             got = runner.collect(int(tc.train_freq), eps)
             counters["counted_steps"] += got.counted_steps
@@ -213,19 +287,24 @@ def _train(cfg: DictConfig, run_dir: Path, resume: bool, make_core: Callable[[in
                     "episodes": counters["episodes"], "iteration": counters["iteration"],
                     "eval/return_mean": float(res.returns.mean()), "eval/return_std": float(res.returns.std()),
                     "eval/disc_return_mean": float(res.disc_returns.mean()), "eval/episodes": int(res.returns.size),
-                    **{f"losses/{k}": last_stats.get(k, float("nan"))
-                       for k in ("value_loss", "policy_loss", "entropy", "approx_kl", "clipfrac")},
+                    # A loss the algorithm does not have (approx_kl without PPO) is left out, not NaN.
+                    **{f"losses/{k}": last_stats[k]
+                       for k in ("value_loss", "policy_loss", "entropy", "approx_kl", "clipfrac") if k in last_stats},
                     "charts/epsilon": eps, "time/sps": counters["env_steps"] / max(wall, 1e-9), "time/wall_s": wall,
                 }
                 counters["last_return"] = row["eval/return_mean"]
-                metrics.append(row)
+                metrics.append({**dict.fromkeys(METRIC_COLUMNS, ""), **row})  # absent metrics: empty cells
                 wandb.log(row)
+                if row["eval/return_mean"] > counters["best_return"]:
+                    counters["best_return"] = row["eval/return_mean"]
+                    save_checkpoint(best_path, actor_checkpoint(
+                        learner.actor, meta, plain_config(cfg), counters["timesteps"], res.returns))
                 progress.update(row)
                 write_status(run_dir, "running", cfg.env.name, cfg.algo.name, seed, counters["timesteps"], wall)
             if int(tc.checkpoint_every) > 0 and counters["iteration"] % int(tc.checkpoint_every) == 0:
                 save()
-            if kill_after is not None and counters["iteration"] >= kill_after:
-                raise SimulatedKill(f"simulated kill after iteration {counters['iteration']}")
+            if after_iteration is not None:
+                after_iteration(dict(counters))
             if stop.requested:
                 save()
                 raise TrainingInterrupted(stop.signum, counters["timesteps"])

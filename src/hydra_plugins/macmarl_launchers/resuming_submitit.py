@@ -11,9 +11,14 @@ location of this module.
 
 from __future__ import annotations
 
+import os
+import shutil
+import sys
 from typing import Any, Sequence
 
 from hydra_plugins.hydra_submitit_launcher.submitit_launcher import LocalLauncher, SlurmLauncher
+
+SLURM_TOOLS = ("sbatch", "srun")  # submitit submits with sbatch and requires srun
 
 RESUME_KEY = "resume"
 
@@ -43,8 +48,29 @@ class _ResumeOnRequeue:
         return submitit.helpers.DelayedSubmission(self, *args, **kwargs)
 
 
+class SlurmUnavailable(RuntimeError):
+    """``hydra/launcher=slurm`` on a machine without Slurm."""
+
+
 class ResumingSlurmLauncher(_ResumeOnRequeue, SlurmLauncher):
-    """Hydra's Slurm launcher; a requeued job runs with ``resume=true``."""
+    """Hydra's Slurm launcher; a requeued job runs with ``resume=true``.
+
+    It checks for Slurm before the sweep starts (Hydra's sweeper creates the sweep directory
+    after this), so that a machine without it gets one line, exit status 1 and no empty sweep
+    directory; ``HYDRA_FULL_ERROR=1`` raises :class:`SlurmUnavailable` instead.
+    """
+
+    def setup(self, **kwargs: Any) -> None:
+        missing = [tool for tool in SLURM_TOOLS if shutil.which(tool) is None]
+        if missing:
+            message = (f"hydra/launcher=slurm needs Slurm, but {' and '.join(missing)} "
+                       f"{'is' if len(missing) == 1 else 'are'} not on PATH here: run the sweep on a Slurm login "
+                       "node, or use hydra/launcher=local (this machine) or submitit_local")
+            if os.environ.get("HYDRA_FULL_ERROR") == "1":
+                raise SlurmUnavailable(message)
+            print(message, file=sys.stderr)
+            sys.exit(1)
+        super().setup(**kwargs)
 
 
 class ResumingLocalLauncher(_ResumeOnRequeue, LocalLauncher):
