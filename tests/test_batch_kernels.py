@@ -48,7 +48,7 @@ def _oracle(episodes, gamma):
 def _check(episodes, gamma):
     b = build_batch(episodes, gamma)
     rows = _oracle(episodes, gamma)
-    assert b.num_episodes == len(rows) and b.n_dropped == len(episodes) - len(rows)
+    assert b.num_episodes == len(rows)
     for e, (ep, row) in enumerate(rows):
         p = row["points"]
         n = len(p)

@@ -50,7 +50,7 @@ def test_episodes_are_padded_together_and_untrainable_ones_dropped():
     busy = Episode(np.zeros((4, 2, 1), np.float32), np.array([[1, 1], [0, 0], [0, 0], [0, 0]], bool),
                    np.array([[1, 1], [-1, -1], [-1, -1]]), np.zeros(3), False, True)
     b = build_batch([_hand_episode(), busy, _hand_episode((1, 1))], G)
-    assert b.n_dropped == 1 and b.num_episodes == 2
+    assert b.num_episodes == 2  # the all-busy episode has no complete joint segment
     assert b.seg_valid.tolist() == [[True, True, True, False], [True, True, True, True]]
     assert b.point_valid[0].tolist() == [True, True, True, True, False]
     with pytest.raises(ValueError, match="no episode"):
@@ -64,6 +64,7 @@ def test_recording_matches_the_core_step_by_step():
     buf.start(obs, ready)
     rng = np.random.default_rng(0)
     log = {b: [] for b in range(3)}
+    n_ended = 0
     for _ in range(60):
         acts = np.where(core.ready, rng.integers(0, core.n_actions, (3, core.n_agents)), -1)
         before = core.ready
@@ -72,6 +73,7 @@ def test_recording_matches_the_core_step_by_step():
             log[b].append((before[b].copy(), acts[b].copy(), res.reward[b]))
         buf.add(acts, res.reward, res.final_obs, res.final_ready, res.terminated, res.truncated, res.obs, res.ready)
         ended = np.flatnonzero(res.done)
+        n_ended += ended.size
         for j, b in enumerate(ended):
             ep = buf.completed[len(buf.completed) - len(ended) + j]  # appended in env order
             steps = log[b]
@@ -83,9 +85,21 @@ def test_recording_matches_the_core_step_by_step():
             np.testing.assert_array_equal(ep.obs[-1], res.final_obs[b])
             assert ep.terminated == bool(res.terminated[b]) and ep.ready[0].all()
             log[b] = []
-    assert len(buf.completed) >= 3
-    batch = build_batch(buf.pop_completed(), G)
-    assert (batch.agent_action[batch.agent_valid] >= 0).all()
+    assert n_ended > 3 and len(buf.completed) == n_ended  # every ended episode is kept, none twice
+    episodes = buf.pop_completed()
+    batch = build_batch(episodes, G)
+    # Oracle: an agent's macro-actions are the actions it sent when ready, except one still running
+    # at the end (no later ready flag, the final row T included).
+    kept = [ep for ep in episodes if ep.ready[1:].any()]  # at least one complete joint segment
+    assert batch.num_episodes == len(kept)
+    for e, ep in enumerate(kept):
+        for i in range(core.n_agents):
+            starts = np.flatnonzero(ep.ready[:-1, i])
+            done = [t for t in starts if ep.ready[t + 1:, i].any()]
+            n = int(batch.agent_valid[i, e].sum())
+            assert n == len(done) and bool(batch.agent_valid[i, e, n:].any()) is False
+            assert batch.agent_action[i, e, :n].tolist() == ep.actions[done, i].tolist()
+            assert batch.agent_time[i, e, :n].tolist() == [t + 1 for t in done]
 
 
 def test_bad_sizes_are_refused():

@@ -11,7 +11,8 @@ from pettingzoo import ParallelEnv
 import macmarl_envs
 from macmarl.buffer import build_batch
 from macmarl.networks import StackedActor
-from macmarl.pettingzoo_adapter import ParallelEnvCore
+from macmarl.networks.actor import mixed_probs
+from macmarl_envs.adapter import ParallelEnvCore
 from macmarl.runner import Runner
 from train_toy_env import ToyMacroCore
 
@@ -22,23 +23,24 @@ def _actor(core, seed=0):
 
 
 class _Spy:
-    """Wraps actor.step and core.step to record what the runner does."""
+    """Wraps the runner's fused actor step and core.step to record what the runner does."""
 
     def __init__(self, runner):
-        self.calls, self.sent, self.logits = 0, [], []
-        actor_step, core_step = runner.actor.step, runner.core.step
+        self.calls, self.sent, self.probs = 0, [], []
+        fused = runner._fused
+        actor_step, core_step = fused.step, runner.core.step
 
-        def spy_actor(obs, time, h):
+        def spy_actor(*args):
             self.calls += 1
-            logits, h_new = actor_step(obs, time, h)
-            self.logits.append(logits.clone())
-            return logits, h_new
+            actions = actor_step(*args)
+            self.probs.append(fused.probs.copy())
+            return actions
 
         def spy_core(actions):
             self.sent.append((np.array(actions), runner.core.ready))
             return core_step(actions)
 
-        runner.actor.step = spy_actor
+        fused.step = spy_actor
         runner.core.step = spy_core
 
 
@@ -62,16 +64,15 @@ def test_recurrent_state_advances_once_per_own_macro_observation():
     spy = _Spy(runner)
     got = runner.collect(1, eps=0.2)
     ep = got.episodes[0]
-    step_logits = [l for (_, ready), l in zip([s for s in spy.sent if s[1].any()], spy.logits)]
     call_steps = [t for t, (_, ready) in enumerate(spy.sent[: ep.length]) if ready.any()]
     batch = build_batch([ep], 0.9)
     with torch.no_grad():
-        seq = actor.sequence(batch.agent_obs, batch.agent_time)
+        seq = mixed_probs(actor.sequence(batch.agent_obs, batch.agent_time), 0.2)
     for i in range(core.n_agents):
         starts = (batch.agent_time[i, 0][batch.agent_valid[i, 0]] - 1).tolist()
         for j, t in enumerate(starts):
-            used = step_logits[call_steps.index(t)][i, 0]
-            torch.testing.assert_close(used, seq[i, 0, j], atol=1e-5, rtol=1e-5)
+            used = torch.from_numpy(spy.probs[call_steps.index(t)][i, 0])
+            torch.testing.assert_close(used, seq[i, 0, j], atol=1e-6, rtol=0)
 
 
 def test_faithful_collection_counts_every_completed_episode_and_keeps_the_last_n():

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+from numba import njit
 
 from macmarl import batch_kernels
 
@@ -43,9 +44,30 @@ class Episode:
     def length(self) -> int:
         return int(self.reward.shape[0])
 
-    @property
-    def ret(self) -> float:
-        return float(self.reward.sum())
+
+@njit(cache=True)
+def _record_step(t, actions, reward, obs, ready, mask, buf_actions, buf_reward, buf_obs, buf_ready, buf_mask) -> bool:
+    """Write one micro-step of every copy at its own step ``t[b]`` and advance ``t``; False (nothing
+    written) when a copy is already at ``max_len``. ``buf_mask`` with 0 columns: no masks."""
+    B, N = actions.shape
+    max_len = buf_reward.shape[1]
+    for b in range(B):
+        if t[b] >= max_len:
+            return False
+    has_mask = buf_mask.shape[3] > 0
+    for b in range(B):
+        s = t[b]
+        buf_reward[b, s] = reward[b]
+        for i in range(N):
+            buf_actions[b, s, i] = actions[b, i]
+            buf_ready[b, s + 1, i] = ready[b, i]
+            for k in range(obs.shape[2]):
+                buf_obs[b, s + 1, i, k] = obs[b, i, k]
+            if has_mask:
+                for k in range(buf_mask.shape[3]):
+                    buf_mask[b, s + 1, i, k] = mask[b, i, k]
+        t[b] = s + 1
+    return True
 
 
 class RolloutBuffer:
@@ -64,6 +86,7 @@ class RolloutBuffer:
         self._actions = np.full((B, L, N), -1, dtype=np.int64)
         self._reward = np.zeros((B, L), dtype=np.float64)
         self._mask = None if n_actions is None else np.ones((B, L + 1, N, n_actions), dtype=np.int8)
+        self._no_mask = np.ones((1, 1, 1, 0), dtype=np.int8)
         self._t = np.zeros(B, dtype=np.int64)
         self._rows = np.arange(B)
         self.completed: list[Episode] = []
@@ -87,18 +110,22 @@ class RolloutBuffer:
         ``final_*`` describe the state after the step (before any auto-reset), ``next_*`` the
         state the next step starts from (the new episode's first one for ended copies).
         """
-        rows, t = self._rows, self._t
-        if np.any(t >= self.max_len):
+        B, N, D = self.num_envs, self.n_agents, self.obs_dim
+        actions, reward = np.asarray(actions, np.int64), np.asarray(reward, np.float64)
+        final_obs, final_ready = np.asarray(final_obs, np.float32), np.asarray(final_ready, bool)
+        if actions.shape != (B, N) or reward.shape != (B,) or final_obs.shape != (B, N, D) or \
+                final_ready.shape != (B, N):
+            raise ValueError(f"buffer.add expects actions/ready [{B}, {N}], reward [{B}], obs [{B}, {N}, {D}]; got "
+                             f"{actions.shape}, {final_ready.shape}, {reward.shape}, {final_obs.shape}")
+        masked = self._mask is not None and action_mask is not None
+        mask = np.asarray(action_mask, np.int8) if masked else self._no_mask[0]
+        if masked and mask.shape != self._mask.shape[:1] + self._mask.shape[2:]:
+            raise ValueError(f"buffer.add expects an action mask {(B, N, self._mask.shape[-1])}, got {mask.shape}")
+        if not _record_step(self._t, actions, reward, final_obs, final_ready, mask, self._actions, self._reward,
+                            self._obs, self._ready, self._mask if masked else self._no_mask):
             raise RuntimeError(f"an episode ran past max_len={self.max_len} micro-steps without ending")
-        self._actions[rows, t] = actions
-        self._reward[rows, t] = reward
-        t1 = t + 1
-        self._obs[rows, t1] = final_obs
-        self._ready[rows, t1] = final_ready
-        if self._mask is not None and action_mask is not None:
-            self._mask[rows, t1] = action_mask
-        self._t = t1
-        done = np.flatnonzero(np.asarray(terminated) | np.asarray(truncated))
+        t1 = self._t
+        done = (np.asarray(terminated) | np.asarray(truncated)).nonzero()[0]
         for b in done:
             T = int(t1[b])
             self.completed.append(Episode(
@@ -157,7 +184,6 @@ class Batch:
     agent_len: torch.Tensor  # [N, E, M] int64 its duration in micro-steps
     agent_valid: torch.Tensor  # [N, E, M] bool
     agent_mask: torch.Tensor | None  # [N, E, M, A] bool available actions at the start, or None
-    n_dropped: int  # episodes without a single complete joint segment (not trainable)
 
     @property
     def num_episodes(self) -> int:
@@ -173,8 +199,7 @@ def build_batch(episodes: list[Episode], gamma: float, device: str | torch.devic
     step0 = np.concatenate([[0], np.cumsum(lengths)])
     ready = np.concatenate([ep.ready for ep in episodes])
     n_points, n_own = batch_kernels.layout(ready, row0)
-    keep = np.flatnonzero(n_points > 1)  # at least one complete joint segment
-    n_dropped = len(episodes) - keep.size
+    keep = np.flatnonzero(n_points > 1)  # at least one complete joint segment; the others are not trainable
     if not keep.size:
         raise ValueError("no episode has a complete joint segment; nothing to train on")
     E = keep.size
@@ -223,5 +248,5 @@ def build_batch(episodes: list[Episode], gamma: float, device: str | torch.devic
         seg_start_step=t(seg_start), terminated=t(terminated),
         agent_obs=t(a_obs), agent_action=t(a_act), agent_time=t(a_time), agent_seg=t(a_seg),
         agent_end_seg=t(a_end_seg), agent_end_step=t(a_end), agent_reward=t(a_rew), agent_len=t(a_len),
-        agent_valid=t(a_valid), agent_mask=t(a_mask) if has_mask else None, n_dropped=n_dropped,
+        agent_valid=t(a_valid), agent_mask=t(a_mask) if has_mask else None,
     )

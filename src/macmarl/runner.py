@@ -1,9 +1,11 @@
 """The one runner: steps a batched env core with the actors and records episodes.
 
-Per micro-step the actors are called once, batched over all agents and env copies, and
-only if some agent is ready (the rows of busy agents are computed too but their hidden
-state is kept and ``-1`` is sent; it is cheaper than gathering ragged rows). An actor's
-GRU therefore advances exactly once per own macro-observation.
+Per micro-step, and only if some agent is ready, one fused kernel
+(:class:`~macmarl.networks.fused_actor.FusedActorStep`, on the actor's own weights) advances
+the GRU of every ready agent of every copy and samples its action from uniforms drawn with
+the runner's Generator (one ``[N, B]`` draw per such step); busy agents keep their hidden
+state and send ``-1``. An actor's GRU therefore advances exactly once per own
+macro-observation.
 
 Collection modes (``collect``):
 
@@ -25,10 +27,12 @@ import numpy as np
 import torch
 
 from macmarl.buffer import Episode, RolloutBuffer
-from macmarl.networks.actor import StackedActor, mixed_probs
+from macmarl.networks.actor import StackedActor
+from macmarl.networks.fused_actor import FusedActorStep
 from macmarl_envs.core import VecEnvCore
 
 COLLECTION_MODES = ("faithful", "continuous")
+_NO_FLOATS, _NO_INTS = np.zeros(0), np.zeros(0, np.int64)
 
 
 def has_action_masks(core: VecEnvCore) -> bool:
@@ -60,7 +64,8 @@ class Runner:
             raise ValueError(f"collection mode must be one of {COLLECTION_MODES}, got {mode!r}")
         if not core.autoreset:
             raise ValueError("the runner needs a core with autoreset=True")
-        self.core, self.actor, self.rng, self.gamma, self.mode = core, actor, rng, gamma, mode
+        self.core, self.rng, self.gamma, self.mode = core, rng, gamma, mode
+        self.actor = actor
         B, N = core.num_envs, core.n_agents
         self.masked = has_action_masks(core)
         self.buffer = RolloutBuffer(B, N, core.obs_dim, core.max_cycles, core.n_actions if self.masked else None) \
@@ -70,41 +75,42 @@ class Runner:
         self._ready = np.ones((B, N), bool)
         self._mask: np.ndarray | None = None
         self._t = np.zeros(B, np.int64)
-        self._h = actor.initial_state(B)
+        self._set_h(actor.initial_state(B))
         self._ret = np.zeros(B)
         self._disc_ret = np.zeros(B)
-        self._rows = np.arange(B)
+
+    @property
+    def actor(self) -> StackedActor:
+        return self._fused.actor
+
+    @actor.setter
+    def actor(self, actor: StackedActor) -> None:
+        self._fused = FusedActorStep(actor)
+
+    def _set_h(self, h: torch.Tensor) -> None:
+        """Hidden states ``[N, B, H]``: a tensor (the checkpoint format) and the kernel's view of it."""
+        self._h = h.detach().to(torch.float32).contiguous()
+        self._h_np = self._h.numpy()
 
     # ------------------------------------------------------------------ stepping
     def _reset_all(self) -> None:
         self._obs, self._ready = self.core.reset()
         self._mask = self.core.action_mask() if self.masked else None
         self._t[:] = 0
-        self._h = self.actor.initial_state(self.core.num_envs)
+        self._h_np[:] = 0.0
         self._ret[:] = 0.0
         self._disc_ret[:] = 0.0
         if self.buffer is not None:
             self.buffer.start(self._obs, self._ready, action_mask=self._mask)
         self._started = True
 
-    @torch.no_grad()
     def _act(self, eps: float) -> np.ndarray:
         """Joint actions ``[B, N]`` for the current step (-1 for busy agents)."""
         ready = self._ready
         if not ready.any():
             return np.full(ready.shape, -1, np.int64)
-        obs = torch.from_numpy(self._obs).transpose(0, 1)  # [N, B, D]
-        time = torch.from_numpy(self._t + 1)[None, :].expand(self.core.n_agents, -1)
-        logits, h_new = self.actor.step(obs, time, self._h)
-        ready_t = torch.from_numpy(ready.T.copy())
-        self._h = torch.where(ready_t[..., None], h_new, self._h)
-        mask = None if self._mask is None else torch.from_numpy(self._mask.transpose(1, 0, 2) > 0)
-        probs = mixed_probs(logits, eps, mask).numpy()  # [N, B, A]
-        cdf = np.cumsum(probs, axis=-1)
-        u = self.rng.random(cdf.shape[:2]) * cdf[..., -1]
-        actions = (cdf < u[..., None]).sum(-1)
-        actions = np.minimum(actions, self.core.n_actions - 1).T
-        return np.where(ready, actions, -1)
+        u = self.rng.random((self.core.n_agents, self.core.num_envs))
+        return self._fused.step(self._obs, self._t + 1, ready, self._mask, self._h_np, u, eps)
 
     def _step(self, eps: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """One micro-step of every copy: ``(ended ids, their returns, discounted returns, lengths)``."""
@@ -114,18 +120,19 @@ class Runner:
         self._disc_ret += (self.gamma ** self._t) * res.reward
         self._ret += res.reward
         self._t += 1
-        done = res.terminated | res.truncated
         if self.buffer is not None:
-            self.buffer.add(actions, res.reward, res.final_obs, res.final_ready, res.terminated, res.truncated,
-                            res.obs, res.ready, mask)
+            ended = self.buffer.add(actions, res.reward, res.final_obs, res.final_ready, res.terminated,
+                                    res.truncated, res.obs, res.ready, mask)
+        else:
+            ended = (res.terminated | res.truncated).nonzero()[0]
         self._obs, self._ready, self._mask = res.obs, res.ready, mask
-        ended = np.flatnonzero(done)
+        if not ended.size:
+            return ended, _NO_FLOATS, _NO_FLOATS, _NO_INTS
         stats = (self._ret[ended], self._disc_ret[ended], self._t[ended])
-        if ended.size:
-            self._h[:, ended] = 0.0
-            self._t[ended] = 0
-            self._ret[ended] = 0.0
-            self._disc_ret[ended] = 0.0
+        self._h_np[:, ended] = 0.0
+        self._t[ended] = 0
+        self._ret[ended] = 0.0
+        self._disc_ret[ended] = 0.0
         return (ended, *stats)
 
     # ------------------------------------------------------------------ protocols
@@ -137,6 +144,7 @@ class Runner:
             raise ValueError(f"n_episodes must be >= 1, got {n_episodes}")
         if self.mode == "faithful" or not self._started:
             self._reset_all()
+        self._fused.refresh()  # the learner may have replaced a parameter's storage since the last call
         executed = 0
         while len(self.buffer.completed) < n_episodes:
             self._step(eps)
@@ -152,6 +160,7 @@ class Runner:
         if n_episodes < 1:
             raise ValueError(f"n_episodes must be >= 1, got {n_episodes}")
         self._reset_all()
+        self._fused.refresh()
         rets, discs, lens = [], [], []
         while len(rets) < n_episodes:
             _, ret, disc, length = self._step(0.0)
@@ -174,7 +183,8 @@ class Runner:
 
     def load_state_dict(self, state: dict) -> None:
         self._started, self._obs, self._ready = state["started"], state["obs"], state["ready"]
-        self._mask, self._t, self._h = state["mask"], state["t"], state["h"]
+        self._mask, self._t = state["mask"], state["t"]
+        self._set_h(state["h"].clone())
         self._ret, self._disc_ret = state["ret"], state["disc_ret"]
         self.rng.bit_generator.state = state["rng"]
         self.core = state["core"]
