@@ -81,6 +81,28 @@ def test_faithful_last_target_reproduces_reference_bug():
     assert fixed[0, -1].item() == pytest.approx(adv[0, -1].item() + VALUES[-2])
 
 
+# Exact oracle: gamma = lambda = 1/2 keeps every quantity a binary fraction, so results are compared
+# with ``==``. The macro-mode advantages and the faithful targets are the numbers the reference's
+# ``Learner_ACAC._get_gae`` returns for this episode (run once, not copied): truncated
+# adv [1.5, 2.0, 4.0], Gt [2.0, 3.0, 4.0]; terminated adv [1.4375, 1.75, 2.0], Gt [1.9375, 2.75, 2.0].
+EXACT_R, EXACT_TAU, EXACT_V = [1.0, 2.0, 4.0], [1, 2, 1], [0.5, 1.0, 2.0, 4.0]
+
+
+@pytest.mark.parametrize("terminated,mode,adv,fixed,faithful", [
+    (False, "macro", [1.5, 2.0, 4.0], [2.0, 3.0, 6.0], [2.0, 3.0, 4.0]),
+    (True, "macro", [1.4375, 1.75, 2.0], [1.9375, 2.75, 4.0], [1.9375, 2.75, 2.0]),
+    (False, "micro", [1.4375, 1.75, 4.0], [1.9375, 2.75, 6.0], [1.9375, 2.75, 4.0]),
+])
+def test_exact_binary_fraction_oracle(terminated, mode, adv, fixed, faithful):
+    args = (torch.tensor([EXACT_R], dtype=torch.float64), torch.tensor([EXACT_TAU]),
+            torch.tensor([EXACT_V], dtype=torch.float64), torch.tensor([terminated]), torch.ones(1, 3, dtype=torch.bool),
+            0.5, 0.5, mode)
+    a, t = segment_gae(*args)
+    assert a[0].tolist() == adv and t[0].tolist() == fixed
+    a2, t2 = segment_gae(*args, faithful_last_target=True)
+    assert a2[0].tolist() == adv and t2[0].tolist() == faithful
+
+
 def test_single_segment_episode_and_padding():
     # K = 1 (reference bug #2) padded next to a longer episode; padding must not leak.
     R = torch.tensor([[2.0, 0.0, 0.0], [1.0, 1.0, 1.0]])

@@ -66,6 +66,21 @@ def test_truncation_and_termination_differ_only_where_the_final_value_is_reached
         np.testing.assert_allclose(diff, want, rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.parametrize("n,truncated,terminated", [
+    (1, [1.5, 2.5, 6.0], [1.5, 2.5, 4.0]),
+    (2, [2.25, 3.5, 6.0], [2.25, 3.0, 4.0]),
+    (3, [2.75, 3.5, 6.0], [2.5, 3.0, 4.0]),
+])
+def test_exact_binary_fraction_oracle(n, truncated, terminated):
+    """gamma = 1/2, R = [1, 2, 4], tau = [1, 2, 1] (l = 0, 1, 3, 4), V(l_0..l_3) = [1/2, 1, 2, 4], by hand:
+    e.g. n = 2, k = 1: R_1 + gamma^2 R_2 + gamma^(l_3 - l_1) V(l_3) = 2 + 1 + 1/2 (no last term if terminated)."""
+    for term, want in ((False, truncated), (True, terminated)):
+        got = segment_nstep_return(torch.tensor([[1.0, 2.0, 4.0]], dtype=torch.float64), torch.tensor([[1, 2, 1]]),
+                                   torch.tensor([[0.5, 1.0, 2.0, 4.0]], dtype=torch.float64), torch.tensor([term]),
+                                   torch.ones(1, 3, dtype=torch.bool), 0.5, n)
+        assert got[0].tolist() == want
+
+
 def test_padded_episodes_do_not_leak_into_each_other():
     """A short episode padded to the long one's length gives the same returns as alone."""
     K = len(R)
