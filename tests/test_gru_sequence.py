@@ -1,67 +1,121 @@
-"""The fused GRU unroll (``macmarl.networks.gru_sequence``): forward bitwise equal to stepping,
-gradients equal to autograd through the step-by-step cell."""
+"""The packed GRU unroll (``macmarl.networks.gru_sequence``): both backends (numba kernels on the
+CPU, tensor ops elsewhere) against autograd through ``StackedGRU.step`` along each sequence."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 import torch
 
-from macmarl.networks.gru_sequence import GRUSequence
+from macmarl.networks.gru_sequence import KernelUnroll, Packing, TensorOpUnroll
 from macmarl.networks.stacked import StackedGRU
 
-
-def _autograd_unroll(g: StackedGRU, x: torch.Tensor, h0: torch.Tensor) -> torch.Tensor:
-    """Reference: autograd through ``StackedGRU.step`` applied step by step -> ``[N, R, T, H]``."""
-    h, outs = h0, []
-    for t in range(x.shape[2]):
-        h = g.step(x[:, :, t], h)
-        outs.append(h)
-    return torch.stack(outs, dim=2)
+BACKENDS = [KernelUnroll, TensorOpUnroll]
 
 
-def test_unroll_forward_is_bitwise_the_cell_loop():
+def _ragged(lengths: list[list[int]], rows_pad: int = 0) -> Packing:
+    """Sequences laid out one after the other per agent, ``rows_pad`` uncovered rows at the end."""
+    length = np.array(lengths, dtype=np.int64)
+    start = np.cumsum(length, axis=1) - length
+    return Packing(start, length, int(length.sum(axis=1).max()) + rows_pad)
+
+
+def _stepped(g: StackedGRU, x: torch.Tensor, packing: Packing) -> torch.Tensor:
+    """Reference: ``StackedGRU.step`` along every sequence (autograd records it), zeros elsewhere."""
+    N, S, _ = x.shape
+    rows = [[torch.zeros(g.hidden, dtype=x.dtype)] * S for _ in range(N)]
+    for i in range(N):
+        for s0, L in zip(packing.start[i], packing.length[i]):
+            h = torch.zeros(1, 1, g.hidden, dtype=x.dtype)
+            for t in range(L):
+                b_ih, w_ih, b_hh, w_hh = (p[i:i + 1] for p in (g.b_ih, g.w_ih, g.b_hh, g.w_hh))
+                gi = torch.baddbmm(b_ih, x[i:i + 1, s0 + t][None], w_ih)
+                h = g._cell(gi[..., : 2 * g.hidden], gi[..., 2 * g.hidden:], h, b_hh, w_hh)
+                rows[i][s0 + t] = h[0, 0]
+    return torch.stack([torch.stack(r) for r in rows])
+
+
+def _unroll(backend, g: StackedGRU, x: torch.Tensor, packing: Packing) -> torch.Tensor:
+    b_ih, w_ih, b_hh, w_hh = g.tensors()
+    return backend.apply(torch.baddbmm(b_ih, x, w_ih), b_hh, w_hh, packing)
+
+
+LENGTHS = [[3, 1, 4], [2, 5, 0]]  # an empty sequence and sequences of one step included
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_unroll_equals_stepping_each_sequence(backend):
     torch.manual_seed(0)
-    g = StackedGRU(3, 4, 6)
-    x = torch.randn(3, 5, 9, 4)
-    b_ih, w_ih, b_hh, w_hh = (p.detach() for p in (g.b_ih, g.w_ih, g.b_hh, g.w_hh))
-    gi = torch.baddbmm(b_ih, x.reshape(3, 45, 4), w_ih).reshape(3, 5, 9, 18)  # input gates as unroll has them
-    h, ref = torch.zeros(3, 5, 6), []
-    for t in range(9):
-        h = g._cell(gi[:, :, t, :12], gi[:, :, t, 12:], h, b_hh, w_hh)
-        ref.append(h)
-    ref = torch.stack(ref, dim=2)
+    g = StackedGRU(2, 3, 5)
+    packing = _ragged(LENGTHS, rows_pad=2)
+    x = torch.randn(2, packing.rows, 3)
     with torch.no_grad():
-        assert torch.equal(g.unroll(x), ref)
-    assert torch.equal(g.unroll(x), ref)  # the autograd path's forward too
-    with torch.no_grad():  # and stepping agrees to rounding (its input gates come from per-step matmuls)
-        torch.testing.assert_close(_autograd_unroll(g, x, torch.zeros(3, 5, 6)), ref, atol=1e-6, rtol=1e-5)
+        ref = _stepped(g, x, packing)
+        fast = _unroll(backend, g, x, packing)
+    torch.testing.assert_close(fast, ref, atol=1e-6, rtol=1e-5)  # float32 rounding, different sum order
+    assert torch.all(fast[1, 7:] == 0)  # rows no sequence covers stay zero
+    # no state leaks between sequences: changing sequence 0 of agent 0 leaves its sequence 1 alone
+    x2 = x.clone()
+    x2[0, :3] += 1.0
+    with torch.no_grad():
+        moved = _unroll(backend, g, x2, packing)
+    assert torch.equal(moved[0, 3:], fast[0, 3:]) and not torch.equal(moved[0, :3], fast[0, :3])
 
 
-@pytest.mark.parametrize("T", [1, 2, 7])
-def test_unroll_gradients_equal_autograd(T):
-    torch.manual_seed(T)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_unroll_gradients_equal_autograd_through_the_steps(backend):
+    torch.manual_seed(1)
     g = StackedGRU(2, 3, 4).double()
-    x = torch.randn(2, 3, T, 3, dtype=torch.float64, requires_grad=True)
-    h0 = torch.randn(2, 3, 4, dtype=torch.float64, requires_grad=True)
-    weight = torch.randn(2, 3, T, 4, dtype=torch.float64)  # a loss that weights every output differently
+    packing = _ragged(LENGTHS, rows_pad=1)
+    x = torch.randn(2, packing.rows, 3, dtype=torch.float64, requires_grad=True)
+    weight = torch.randn(2, packing.rows, 4, dtype=torch.float64)  # a loss weighting every output differently
 
     def grads(fn):
-        for p in (*g.parameters(), x, h0):
+        for p in (*g.parameters(), x):
             p.grad = None
         (fn() * weight).sum().backward()
-        return [p.grad.clone() for p in (*g.parameters(), x, h0)]
+        return [p.grad.clone() for p in (*g.parameters(), x)]
 
-    ref = grads(lambda: _autograd_unroll(g, x, h0))
-    fast = grads(lambda: g.unroll(x, h0))
+    ref = grads(lambda: _stepped(g, x, packing))
+    fast = grads(lambda: _unroll(backend, g, x, packing))
     for a, b in zip(fast, ref):
         torch.testing.assert_close(a, b, atol=1e-12, rtol=1e-10)
 
 
-def test_gru_sequence_passes_gradcheck():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_unroll_passes_gradcheck(backend):
     torch.manual_seed(3)
-    T, N, R, H = 4, 2, 3, 2
-    args = (torch.randn(T, N, R, 3 * H, dtype=torch.float64, requires_grad=True),
-            torch.randn(N, R, H, dtype=torch.float64, requires_grad=True),
+    N, H = 2, 2
+    packing = _ragged([[2, 3], [4, 1]])
+    args = (torch.randn(N, packing.rows, 3 * H, dtype=torch.float64, requires_grad=True),
             torch.randn(N, 1, 3 * H, dtype=torch.float64, requires_grad=True),
             torch.randn(N, H, 3 * H, dtype=torch.float64, requires_grad=True))
-    assert torch.autograd.gradcheck(GRUSequence.apply, args)
+    assert torch.autograd.gradcheck(lambda *a: backend.apply(*a, packing), args)
+
+
+def test_float32_kernel_matches_the_tensor_op_backend_on_a_long_batch():
+    torch.manual_seed(4)
+    g = StackedGRU(3, 16, 64)
+    lengths = torch.randint(1, 120, (3, 8)).tolist()
+    packing = _ragged(lengths)
+    x = torch.randn(3, packing.rows, 16, requires_grad=True)
+    outs, grads = [], []
+    for backend in BACKENDS:
+        y = _unroll(backend, g, x, packing)
+        (gx,) = torch.autograd.grad(y.square().sum(), x)
+        outs.append(y.detach())
+        grads.append(gx)
+    torch.testing.assert_close(outs[0], outs[1], atol=2e-6, rtol=1e-5)
+    torch.testing.assert_close(grads[0], grads[1], atol=2e-5, rtol=1e-4)
+
+
+def test_packing_of_a_mask_lays_sequences_out_in_order():
+    sel = torch.tensor([[[1, 0, 1, 1], [0, 0, 0, 0], [1, 1, 0, 0]],
+                        [[1, 1, 1, 1], [1, 0, 0, 0], [0, 0, 0, 0]]], dtype=torch.bool)
+    packing, flat = Packing.of_mask(sel)
+    assert packing.start.tolist() == [[0, 3, 3], [0, 4, 5]] and packing.length.tolist() == [[3, 0, 2], [4, 1, 0]]
+    assert packing.rows == 5
+    assert flat.tolist() == [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]  # row-major order of the true entries, agent 1 at 5
+    padded = Packing.padded(2, 3, 4)
+    assert padded.start.tolist() == [[0, 4, 8]] * 2 and padded.length.tolist() == [[4, 4, 4]] * 2
+

@@ -8,7 +8,9 @@ import pytest
 import torch
 
 from macmarl.buffer import build_batch
-from macmarl.networks import AgentCentricCritic, PopArt, SinusoidalTimeEmbedding, StackedActor, mixed_log_probs
+from macmarl.networks import (AgentCentricCritic, PopArt, SinusoidalTimeEmbedding, StackedActor, encoder_selection,
+                              mixed_log_probs)
+from macmarl.networks.gru_sequence import Packing
 from macmarl.networks.stacked import StackedGRU
 from test_buffer import _hand_episode
 
@@ -47,7 +49,7 @@ def test_stacked_gru_equals_torch_gru_per_agent():
     torch.manual_seed(0)
     g = StackedGRU(3, 4, 5)
     x = torch.randn(3, 2, 6, 4)
-    out = g.unroll(x)
+    out = g.unroll(x.reshape(3, 12, 4), Packing.padded(3, 2, 6)).reshape(3, 2, 6, 5)
     for i in range(3):
         ref = torch.nn.GRU(4, 5, batch_first=True)
         with torch.no_grad():
@@ -67,6 +69,21 @@ def test_actor_step_by_step_equals_sequence():
     for t in range(7):
         logits, h = actor.step(obs[:, :, t], time[:, :, t], h)
         torch.testing.assert_close(logits, seq[:, :, t], atol=1e-5, rtol=1e-5)
+
+
+def test_packed_training_logits_equal_the_padded_sequence():
+    torch.manual_seed(4)
+    actor = StackedActor(2, 1, 8, (8, 8), 6, 20)
+    batch = build_batch([_hand_episode(), _hand_episode((1, 1)), _hand_episode((1, 0))], 0.9)
+    inputs = actor.prepare(batch)
+    assert inputs.packing.length.tolist() == batch.agent_valid.sum(dim=2).tolist()
+    packed = actor.packed_logits(inputs)  # [N, S, A]
+    seq = actor.sequence(batch.agent_obs, batch.agent_time)  # [N, E, M, A]
+    for a in range(packed.shape[-1]):
+        unpacked = inputs.unpacked(packed[..., a])
+        torch.testing.assert_close(unpacked[batch.agent_valid], seq[..., a][batch.agent_valid], atol=1e-6, rtol=1e-5)
+        assert torch.all(unpacked[~batch.agent_valid] == 0)
+    assert torch.equal(inputs.unpacked(inputs.action)[batch.agent_valid], batch.agent_action[batch.agent_valid])
 
 
 def test_epsilon_mixture_and_masks():
@@ -96,26 +113,104 @@ def _critic_and_batch(duplicate=False, attention=True):
 @pytest.mark.parametrize("attention", [True, False])
 def test_encoders_read_only_their_own_new_macro_observations(attention):
     critic, batch = _critic_and_batch(attention=attention)
-    index = critic.prepare(batch)
-    base = critic(batch, index, dropout=False)
+    base = critic(critic.prepare(batch), dropout=False)
     assert base.shape == batch.point_valid.shape and torch.all(base[~batch.point_valid] == 0)
     # point 2 (l=4): agent 0 is busy there; changing its held observation must not matter
     assert not batch.point_start[0, 2, 0]
     batch.point_obs[0, 2, 0] += 100.0
-    torch.testing.assert_close(critic(batch, index, dropout=False), base)
+    torch.testing.assert_close(critic(critic.prepare(batch), dropout=False), base)
     # ... but it matters for the Duplicate ablation, whose encoders step at every joint point
     dup, batch2 = _critic_and_batch(duplicate=True, attention=attention)
-    dup_index = dup.prepare(batch2)
-    before = dup(batch2, dup_index, dropout=False)
+    before = dup(dup.prepare(batch2), dropout=False)
     batch2.point_obs[0, 2, 0] += 100.0
-    assert not torch.allclose(dup(batch2, dup_index, dropout=False)[0, 2:4], before[0, 2:4])
+    assert not torch.allclose(dup(dup.prepare(batch2), dropout=False)[0, 2:4], before[0, 2:4])
+
+
+def _critic_reference(critic, batch, dropout_masks=None):
+    """The agent-centric critic as plain tensor ops on the padded layout: each agent's encoder
+    stepped over its own new macro-observations, the latest output gathered to every point,
+    the attention block with ``attend``."""
+    from macmarl.networks.attention import attend
+
+    sel = encoder_selection(batch.point_start, batch.point_valid, critic.duplicate)  # [N, E, P]
+    N, E, P = sel.shape
+    H = critic.hidden
+    dt = batch.point_obs.dtype
+    feats = torch.zeros(N, E, P, H, dtype=dt)
+    x = torch.cat([batch.point_obs, critic.time_emb(batch.point_time)[:, :, None].expand(-1, -1, N, -1)], -1)
+    enc = critic.encoder
+    for i in range(N):
+        for e in range(E):
+            h = torch.zeros(1, 1, H, dtype=dt)
+            for k in range(P):
+                if sel[i, e, k]:
+                    xi = x[e, k, i][None, None]
+                    f = torch.nn.functional.leaky_relu
+                    z = f(torch.baddbmm(enc.fc2.bias[i:i + 1], f(torch.baddbmm(enc.fc1.bias[i:i + 1], xi,
+                          enc.fc1.weight[i:i + 1])), enc.fc2.weight[i:i + 1]))
+                    g = enc.gru
+                    gi = torch.baddbmm(g.b_ih[i:i + 1], z, g.w_ih[i:i + 1])
+                    h = g._cell(gi[..., : 2 * H], gi[..., 2 * H:], h, g.b_hh[i:i + 1], g.w_hh[i:i + 1])
+                feats[i, e, k] = h[0, 0]
+    tok = feats.permute(1, 2, 0, 3)[batch.point_valid]
+    A = critic.attention
+    R, n, d = tok.shape
+    m_emb, m_probs, m_attn, m_mlp = (m if m is None or m.dim() == 4 else m.view(R, n, d)
+                                     for m in (dropout_masks or (None,) * 4))
+    y = tok + A.pos.weight[:n]
+    y = y * m_emb if m_emb is not None else y
+    q, k, v = (t.reshape(R, n, A.n_heads, d // A.n_heads).transpose(1, 2) for t in A.qkv(A.ln1(y)).split(d, -1))
+    a = A.attn_proj(attend(q, k, v, m_probs).transpose(1, 2).reshape(R, n, d))
+    y = y + (a * m_attn if m_attn is not None else a)
+    m = A.mlp_proj(torch.nn.functional.gelu(A.fc(A.ln2(y)), approximate="tanh"))
+    y = A.ln_f(y + (m * m_mlp if m_mlp is not None else m))
+    values = torch.zeros(E, P, dtype=dt)
+    values[batch.point_valid] = critic.popart(y.mean(dim=1))
+    return values
+
+
+@pytest.mark.parametrize("duplicate", [False, True])
+def test_critic_equals_its_tensor_op_statement(duplicate, monkeypatch):
+    """Packing, kernels (GRU, attention core, GELU) and the one dropout draw per pass equal the
+    step-by-step tensor-op critic to float rounding: outputs and every parameter gradient."""
+    import macmarl.networks.attention as att
+
+    critic, batch = _critic_and_batch(duplicate=duplicate)
+    critic.double()
+    batch.point_obs = batch.point_obs.double()
+    critic.time_emb.table = critic.time_emb.table.double()
+    drawn = []
+
+    def recording(p, shapes, device):
+        masks = [m.double() for m in real(p, shapes, device)]
+        drawn.append(masks)
+        return masks
+
+    real = att.dropout_masks
+    monkeypatch.setattr(att, "dropout_masks", recording)
+    for dropout in (False, True):
+        ours = critic(critic.prepare(batch), dropout=dropout)
+        g_ours = torch.autograd.grad(ours.square().sum(), list(critic.parameters()), allow_unused=True)
+        ref = _critic_reference(critic, batch, drawn[-1] if dropout else None)
+        g_ref = torch.autograd.grad(ref.square().sum(), list(critic.parameters()), allow_unused=True)
+        torch.testing.assert_close(ours, ref, atol=1e-12, rtol=1e-10)
+        for a, b in zip(g_ours, g_ref):
+            if a is None or b is None:
+                assert a is None and b is None
+            else:
+                torch.testing.assert_close(a, b, atol=1e-11, rtol=1e-9)
+    assert len(drawn) == 1  # one draw per pass with dropout, none without
 
 
 def test_dropout_switch():
     critic, batch = _critic_and_batch()
-    index = critic.prepare(batch)
-    torch.testing.assert_close(critic(batch, index, dropout=False), critic(batch, index, dropout=False))
-    assert not torch.allclose(critic(batch, index, dropout=True), critic(batch, index, dropout=True))
+    inputs = critic.prepare(batch)
+    torch.testing.assert_close(critic(inputs, dropout=False), critic(inputs, dropout=False))
+    assert not torch.allclose(critic(inputs, dropout=True), critic(inputs, dropout=True))
+    torch.manual_seed(7)
+    a = critic(inputs, dropout=True)
+    torch.manual_seed(7)
+    assert torch.equal(critic(inputs, dropout=True), a)  # the masks follow torch's generator
 
 
 def test_popart_update_keeps_unnormalised_outputs():
@@ -136,7 +231,7 @@ def test_attend_equals_scaled_dot_product_attention(n_tokens):
 
     torch.manual_seed(n_tokens)
     q, k, v = (torch.randn(5, 2, n_tokens, 4, requires_grad=True) for _ in range(3))
-    ours = attend(q, k, v, 0.0)
+    ours = attend(q, k, v, None)
     ref = torch.nn.functional.scaled_dot_product_attention(q, k, v)
     torch.testing.assert_close(ours, ref, atol=1e-6, rtol=1e-5)
     g_ours = torch.autograd.grad(ours.square().sum(), (q, k, v))
@@ -145,17 +240,57 @@ def test_attend_equals_scaled_dot_product_attention(n_tokens):
         torch.testing.assert_close(a, b, atol=1e-5, rtol=1e-4)
 
 
-def test_attend_dropout_zeroes_attention_weights():
-    from macmarl.networks.attention import attend
+@pytest.mark.parametrize("n_tokens, masked", [(1, False), (3, True), (6, True), (12, False)])
+def test_attention_core_kernel_equals_attend(n_tokens, masked):
+    from macmarl.networks.attention import AttentionCore, attend, dropout_masks
+
+    torch.manual_seed(n_tokens)
+    R, d, heads = 7, 8, 2
+    qkv = torch.randn(R, n_tokens, 3 * d, dtype=torch.float64, requires_grad=True)
+    mask = dropout_masks(0.3, [(R, heads, n_tokens, n_tokens)], torch.device("cpu"))[0].double() if masked else None
+    ours = AttentionCore.apply(qkv.view(R * n_tokens, 3 * d), mask, heads, n_tokens).view(R, n_tokens, d)
+    q, k, v = (t.reshape(R, n_tokens, heads, d // heads).transpose(1, 2) for t in qkv.split(d, dim=-1))
+    ref = attend(q, k, v, mask).transpose(1, 2).reshape(R, n_tokens, d)
+    torch.testing.assert_close(ours, ref, atol=1e-13, rtol=1e-12)
+    w = torch.randn_like(ref)
+    (g_ours,) = torch.autograd.grad((ours * w).sum(), qkv)
+    (g_ref,) = torch.autograd.grad((ref * w).sum(), qkv)
+    torch.testing.assert_close(g_ours, g_ref, atol=1e-13, rtol=1e-12)
+    assert torch.autograd.gradcheck(lambda x: AttentionCore.apply(x.view(R * n_tokens, -1), mask, heads, n_tokens),
+                                    (qkv,))
+
+
+def test_gelu_kernel_equals_torch_tanh_gelu():
+    from macmarl.networks.attention import GeluTanh
 
     torch.manual_seed(0)
-    q, k = torch.randn(2000, 1, 3, 4), torch.randn(2000, 1, 3, 4)
-    v = torch.eye(3).expand(2000, 1, 3, 3)  # the output row is the (dropped, rescaled) weight row
-    w = attend(q, k, v, 0.5)
-    assert 0.4 < float((w == 0).float().mean()) < 0.6
-    kept = w[w > 0]
-    full = torch.softmax((q @ k.transpose(-1, -2)) / 2.0, -1)
-    torch.testing.assert_close(kept, (2 * full)[w > 0])
+    x = (torch.randn(3000, dtype=torch.float64) * 4).requires_grad_()
+    ours, ref = GeluTanh.apply(x), torch.nn.functional.gelu(x, approximate="tanh")
+    torch.testing.assert_close(ours, ref, atol=1e-14, rtol=1e-13)
+    torch.testing.assert_close(torch.autograd.grad(ours.sum(), x)[0], torch.autograd.grad(ref.sum(), x)[0],
+                               atol=1e-13, rtol=1e-12)
+    x32 = x.detach().float()
+    torch.testing.assert_close(GeluTanh.forward(None, x32), torch.nn.functional.gelu(x32, approximate="tanh"),
+                               atol=1e-6, rtol=1e-6)  # float32: a few ulp (exp within 2 ulp)
+
+
+def test_dropout_masks_drop_at_the_rate_and_follow_torch_seed():
+    from macmarl.networks.attention import dropout_masks
+
+    torch.manual_seed(0)
+    a, b = dropout_masks(0.1, [(400, 500), (7,)], torch.device("cpu"))
+    assert a.shape == (400, 500) and b.shape == (7,)
+    kept = a[a != 0]
+    assert torch.all(kept == torch.tensor(1 / 0.9, dtype=torch.float32))
+    n = a.numel()
+    assert abs(float((a == 0).float().mean()) - 0.1) < 4 * math.sqrt(0.1 * 0.9 / n)  # 4 sigma
+    # neighbouring entries are independent (no lattice structure in the counter-based stream)
+    pair = ((a.view(-1)[:-1] == 0) & (a.view(-1)[1:] == 0)).float().mean()
+    assert abs(float(pair) - 0.01) < 4 * math.sqrt(0.01 * 0.99 / n)
+    torch.manual_seed(0)
+    a2, _ = dropout_masks(0.1, [(400, 500), (7,)], torch.device("cpu"))
+    assert torch.equal(a, a2)
+    assert not torch.equal(dropout_masks(0.1, [(400, 500)], torch.device("cpu"))[0], a)
 
 
 @pytest.mark.parametrize("time_emb,layer_norm", [(True, True), (False, False)])

@@ -4,12 +4,15 @@ One :meth:`ActorCriticLearner.update` is one iteration on a full batch of episod
 bootstrap values from the target critic, advantages and targets once, PopArt update,
 old log-probabilities, then ``n_epochs`` of (one critic step, one step of every actor).
 All actors are stacked in one module with one Adam optimiser: their parameters are
-disjoint and Adam is element-wise, so this equals one optimiser per actor.
+disjoint and Adam is element-wise, so this equals one optimiser per actor. Everything the
+epochs share (packed encoder inputs, time embeddings, token and action indices) is built
+once per update by the networks' ``prepare``.
 """
 
 from __future__ import annotations
 
 import copy
+import dataclasses
 from types import SimpleNamespace
 from typing import Any
 
@@ -17,8 +20,10 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from macmarl.algorithms.components import CRITICS, LOSSES, RETURN_TARGETS, lookup
+from macmarl.algorithms.flat_adam import FlatAdam
+from macmarl.algorithms.precision import autocast, check_precision, resolve_device
 from macmarl.buffer import Batch
-from macmarl.networks.actor import StackedActor, mixed_log_probs
+from macmarl.networks.actor import ActorInputs, StackedActor, mixed_log_probs
 
 
 def plain_config(cfg: Any) -> Any:
@@ -30,48 +35,83 @@ def plain_config(cfg: Any) -> Any:
 
 
 def make_adam(params, lr: float) -> torch.optim.Adam:
-    """Adam with the fused CPU kernel where this torch has one (2.4+; ~2.5x faster step), else foreach."""
+    """Adam as one fused step over a flat buffer (:class:`FlatAdam`, with torch's fused kernel:
+    torch 2.4+ on the CPU), else torch's foreach Adam; both save ``torch.optim.Adam``'s state format."""
     params = list(params)
     try:
-        return torch.optim.Adam(params, lr=lr, fused=True)
+        return FlatAdam(params, lr=lr)
     except (RuntimeError, TypeError, ValueError):
         return torch.optim.Adam(params, lr=lr, foreach=True)
 
 
-class ActorCriticLearner:
-    """Actors, critic, target critic and their optimisers for one env shape."""
+def batch_to(batch: Batch, device: torch.device) -> Batch:
+    """``batch`` with every tensor on ``device`` (itself when already there)."""
+    if batch.point_obs.device == device:
+        return batch
+    moved = {f.name: getattr(batch, f.name) for f in dataclasses.fields(batch)}
+    return Batch(**{k: v.to(device) if isinstance(v, torch.Tensor) else v for k, v in moved.items()})
 
-    def __init__(self, cfg: Any, n_agents: int, obs_dim: int, n_actions: int, max_len: int, gamma: float):
+
+class ActorCriticLearner:
+    """Actors, critic, target critic and their optimisers for one env shape.
+
+    ``actor`` is the CPU module that collection samples from; with ``device`` other than
+    the CPU the learner trains a copy there and writes its weights back into ``actor``
+    after every update.
+    """
+
+    def __init__(self, cfg: Any, n_agents: int, obs_dim: int, n_actions: int, max_len: int, gamma: float,
+                 precision: str = "fp32", device: str = "cpu"):
         cfg = plain_config(cfg)
         if cfg.n_minibatch != 1:
             raise ValueError(f"algo.n_minibatch={cfg.n_minibatch}: only full-batch updates (1) are implemented")
         if cfg.n_epochs < 1:
             raise ValueError(f"algo.n_epochs must be >= 1, got {cfg.n_epochs}")
-        if cfg.time_emb_actor and not cfg.time_emb:
-            # The reference launcher forces time_emb on whenever time_emb_actor is set (spec 3.1).
-            cfg.time_emb = True
-        self.cfg, self.gamma = cfg, gamma
+        self.device = resolve_device(device)
+        check_precision(precision, self.device)
+        self.cfg, self.gamma, self.precision = cfg, gamma, precision
         self.actor = StackedActor(n_agents, obs_dim, n_actions, tuple(cfg.actor_mlp), cfg.actor_rnn, max_len,
                                   time_emb=cfg.time_emb_actor, time_emb_dim=cfg.time_emb_dim,
                                   layer_norm=cfg.use_actor_ln)
-        self.critic = lookup(CRITICS, cfg.critic, "algo.critic")(cfg, n_agents, obs_dim, max_len)
+        self.train_actor = self.actor if self.device.type == "cpu" else copy.deepcopy(self.actor).to(self.device)
+        self.critic = lookup(CRITICS, cfg.critic, "algo.critic")(cfg, n_agents, obs_dim, max_len).to(self.device)
         self.target_critic = copy.deepcopy(self.critic)
         self.return_target = lookup(RETURN_TARGETS, cfg.return_target, "algo.return_target")
         self.actor_loss = lookup(LOSSES, cfg.loss, "algo.loss")
-        self.actor_opt = make_adam(self.actor.parameters(), cfg.a_lr)
+        self.actor_opt = make_adam(self.train_actor.parameters(), cfg.a_lr)
         self.critic_opt = make_adam(self.critic.parameters(), cfg.c_lr)
 
     def sync_target(self) -> None:
         """Hard copy of the online critic (PopArt statistics included) into the target critic."""
         self.target_critic.load_state_dict(self.critic.state_dict())
 
-    def log_probs(self, batch: Batch, eps: float) -> tuple[torch.Tensor, torch.Tensor]:
-        """``(log pi_eps(a) [N, E, M], entropy of pi_eps [N, E, M])`` over each agent's own sequence."""
-        logits = self.actor.sequence(batch.agent_obs, batch.agent_time)
-        logp_all = mixed_log_probs(logits, eps, batch.agent_mask)
-        logp = logp_all.gather(-1, batch.agent_action[..., None]).squeeze(-1)
+    def autocast(self):
+        """The context of every critic pass (``train.precision``)."""
+        return autocast(self.precision, self.device)
+
+    def prepare(self, batch: Batch) -> tuple[Batch, Any, ActorInputs]:
+        """The batch on the learner's device and what the critics and actors read of it, once per update."""
+        batch = batch_to(batch, self.device)
+        return batch, self.critic.prepare(batch), self.train_actor.prepare(batch)
+
+    def log_probs(self, inputs: ActorInputs, eps: float) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(log pi_eps(a) [N, E, M], entropy of pi_eps [N, E, M])`` over each agent's own sequence.
+
+        Always float32: under bf16 the log-probabilities of an actor that one Adam step moved
+        change by rounding as much as by the step (measured on ovcA7: ~3e-3 mean, 2e-2 max,
+        against a clip range of 0.01), which would swamp the PPO ratio.
+        """
+        logits = self.train_actor.packed_logits(inputs)
+        logp_all = mixed_log_probs(logits, eps, inputs.mask)
+        logp = logp_all.gather(-1, inputs.action[..., None]).squeeze(-1)
         entropy = -(logp_all.exp() * logp_all).sum(-1)
-        return logp, entropy
+        return inputs.unpacked(logp), inputs.unpacked(entropy)
+
+    def values(self, critic: torch.nn.Module, inputs: Any, dropout: bool) -> torch.Tensor:
+        """A critic pass: under ``train.precision=bf16`` its matrix products run in bf16 (the GRU
+        recurrence and the PopArt head stay float32); values are float32."""
+        with self.autocast():
+            return critic(inputs, dropout=dropout)
 
     def _step(self, opt: torch.optim.Optimizer, loss: torch.Tensor, params) -> None:
         opt.zero_grad(set_to_none=True)
@@ -80,14 +120,21 @@ class ActorCriticLearner:
             torch.nn.utils.clip_grad_norm_(params, self.cfg.grad_clip_norm)
         opt.step()
 
+    def publish_actor(self) -> None:
+        """Copy the trained actor's weights into the collection actor (a no-op on the CPU)."""
+        if self.train_actor is not self.actor:
+            with torch.no_grad():
+                for dst, src in zip(self.actor.parameters(), self.train_actor.parameters()):
+                    dst.copy_(src)
+
     def update(self, batch: Batch, eps: float) -> dict[str, float]:
         cfg = self.cfg
-        index = self.critic.prepare(batch)
+        batch, critic_in, actor_in = self.prepare(batch)
         popart = self.critic.popart
         valid = batch.seg_valid
         with torch.no_grad():
             # The reference denormalises target outputs with the online statistics (quirk 4).
-            raw = popart.denormalize(self.target_critic(batch, index, dropout=cfg.critic_dropout_always))
+            raw = popart.denormalize(self.values(self.target_critic, critic_in, cfg.critic_dropout_always))
             adv, target = self.return_target(batch, raw, cfg, self.gamma)
             popart.update(target[valid])
             target = popart.normalize(target).float()
@@ -95,41 +142,44 @@ class ActorCriticLearner:
             agent_adv = torch.gather(adv[None].expand(batch.agent_seg.shape[0], -1, -1), 2, batch.agent_seg)
         vf = valid.float()
         n_valid = vf.sum().clamp(min=1.0)
+        av = batch.agent_valid.float()
+        n_agent_valid = av.sum().clamp(min=1.0)
         stats: dict[str, float] = {}
         logp_old = None
         for _ in range(cfg.n_epochs):
-            values = self.critic(batch, index, dropout=True)[:, :-1]
+            values = self.values(self.critic, critic_in, dropout=True)[:, :-1]
             value_loss = (((target - values) ** 2) * vf).sum() / n_valid
             self._step(self.critic_opt, value_loss, self.critic.parameters())
-            logp, entropy = self.log_probs(batch, eps)
+            logp, entropy = self.log_probs(actor_in, eps)
             if logp_old is None:
                 # The actors have not moved yet: the first epoch's log-probs are the old ones.
                 logp_old = logp.detach()
             policy_loss, diag = self.actor_loss(logp, logp_old, agent_adv, batch.agent_valid, cfg)
-            av = batch.agent_valid.float()
             actor_loss = policy_loss
             if cfg.ent_coef:
                 # Per agent mean over its macro-actions, summed over agents (as the surrogate).
                 agent_entropy = (entropy * av).sum(dim=(1, 2)) / av.sum(dim=(1, 2)).clamp(min=1.0)
                 actor_loss = policy_loss - cfg.ent_coef * agent_entropy.sum()
-            self._step(self.actor_opt, actor_loss, self.actor.parameters())
+            self._step(self.actor_opt, actor_loss, self.train_actor.parameters())
             stats = {
                 "value_loss": float(value_loss.detach()), "policy_loss": float(policy_loss.detach()),
-                "entropy": float((entropy.detach() * av).sum() / av.sum().clamp(min=1.0)),
+                "entropy": float((entropy.detach() * av).sum() / n_agent_valid),
                 **{k: float(v) for k, v in diag.items()},
             }
-        stats["adv_mean"] = float((adv * vf).sum() / n_valid)
+        self.publish_actor()
         return stats
 
     # ------------------------------------------------------------------ checkpointing
     def state_dict(self) -> dict:
-        return {"actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
+        return {"actor": self.train_actor.state_dict(), "critic": self.critic.state_dict(),
                 "target_critic": self.target_critic.state_dict(), "actor_opt": self.actor_opt.state_dict(),
                 "critic_opt": self.critic_opt.state_dict()}
 
     def load_state_dict(self, state: dict) -> None:
-        self.actor.load_state_dict(state["actor"])
+        """Load a :meth:`state_dict`, whichever device its tensors are on (they are copied to this learner's)."""
+        self.train_actor.load_state_dict(state["actor"])
         self.critic.load_state_dict(state["critic"])
         self.target_critic.load_state_dict(state["target_critic"])
         self.actor_opt.load_state_dict(state["actor_opt"])
         self.critic_opt.load_state_dict(state["critic_opt"])
+        self.publish_actor()

@@ -40,7 +40,8 @@ def shifted_bootstrap_time(batch: Batch) -> Batch:
 class MacroTDLearner(ActorCriticLearner):
     """n-step critic target, one critic step, advantage from the updated critic, discounted PG."""
 
-    def __init__(self, cfg: Any, n_agents: int, obs_dim: int, n_actions: int, max_len: int, gamma: float):
+    def __init__(self, cfg: Any, n_agents: int, obs_dim: int, n_actions: int, max_len: int, gamma: float,
+                 precision: str = "fp32", device: str = "cpu"):
         if cfg.use_popart:
             raise ValueError(f"algo.loss={cfg.loss!r} trains without PopArt; set algo.use_popart=false")
         if cfg.return_target not in ("nstep", "nstep_own"):
@@ -53,7 +54,7 @@ class MacroTDLearner(ActorCriticLearner):
             raise ValueError("algo.return_target='nstep_own' goes with one critic per agent "
                              f"(algo.critic='padded_per_agent') and only with it; got return_target="
                              f"{cfg.return_target!r}, critic={cfg.critic!r}")
-        super().__init__(cfg, n_agents, obs_dim, n_actions, max_len, gamma)
+        super().__init__(cfg, n_agents, obs_dim, n_actions, max_len, gamma, precision, device)
 
     def _predictions(self, batch: Batch, values: torch.Tensor) -> torch.Tensor:
         """Critic values where targets live: joint ``[E, K]`` at ``l_0..l_{K-1}``, or own ``[N, E, M]`` at starts."""
@@ -69,30 +70,31 @@ class MacroTDLearner(ActorCriticLearner):
 
     def update(self, batch: Batch, eps: float) -> dict[str, float]:
         cfg = self.cfg
-        index = self.critic.prepare(batch)
+        batch, critic_in, actor_in = self.prepare(batch)
         mask = batch.agent_valid if self.own else batch.seg_valid
         mf = mask.float()
         n_valid = mf.sum().clamp(min=1.0)
         with torch.no_grad():
-            boot_batch = shifted_bootstrap_time(batch) if cfg.faithful_bootstrap_time else batch
-            raw = self.target_critic(boot_batch, index, dropout=cfg.critic_dropout_always)
+            boot_in = self.critic.prepare(shifted_bootstrap_time(batch)) if cfg.faithful_bootstrap_time else critic_in
+            raw = self.values(self.target_critic, boot_in, cfg.critic_dropout_always)
             _, target = self.return_target(batch, raw, cfg, self.gamma)
             target = target.float()
-        values = self._predictions(batch, self.critic(batch, index, dropout=True))
+        values = self._predictions(batch, self.values(self.critic, critic_in, dropout=True))
         value_loss = (((target - values) ** 2) * mf).sum() / n_valid
         self._step(self.critic_opt, value_loss, self.critic.parameters())
         with torch.no_grad():
             # The reference recomputes the updated critic with dropout on (quirk 3).
-            v_new = self._predictions(batch, self.critic(batch, index, dropout=cfg.critic_dropout_always))
+            v_new = self._predictions(batch, self.values(self.critic, critic_in, cfg.critic_dropout_always))
             adv = (target - v_new) * mf
             weight = self.gamma ** batch.agent_end_step.to(torch.float32)
             agent_adv = self._agent_advantages(batch, adv) * weight
-        logp, entropy = self.log_probs(batch, eps)
+        logp, entropy = self.log_probs(actor_in, eps)
         policy_loss, diag = self.actor_loss(logp, None, agent_adv, batch.agent_valid, cfg)
-        self._step(self.actor_opt, policy_loss, self.actor.parameters())
+        self._step(self.actor_opt, policy_loss, self.train_actor.parameters())
+        self.publish_actor()
         av = batch.agent_valid.float()
         return {
             "value_loss": float(value_loss.detach()), "policy_loss": float(policy_loss.detach()),
             "entropy": float((entropy.detach() * av).sum() / av.sum().clamp(min=1.0)),
-            "adv_mean": float(adv.sum() / n_valid), **{k: float(v) for k, v in diag.items()},
+            **{k: float(v) for k, v in diag.items()},
         }

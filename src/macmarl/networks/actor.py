@@ -8,10 +8,13 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import torch
 from torch import nn
 
+from macmarl.buffer import Batch
+from macmarl.networks.gru_sequence import Packing
 from macmarl.networks.stacked import LEAKY_GAIN, StackedEncoder, StackedLayerNorm, StackedLinear
 from macmarl.networks.time_embedding import SinusoidalTimeEmbedding
 
@@ -48,7 +51,7 @@ def mixed_probs(logits: torch.Tensor, eps: float, mask: torch.Tensor | None = No
 
 
 class StackedActor(nn.Module):
-    """``N`` actors with stacked weights; ``step`` for collection, ``sequence`` for training."""
+    """``N`` actors with stacked weights; ``step`` for collection, ``prepare`` + ``packed_logits`` for training."""
 
     def __init__(self, n_agents: int, obs_dim: int, n_actions: int, mlp: tuple[int, int], rnn: int,
                  max_len: int, time_emb: bool = True, time_emb_dim: int = 2, layer_norm: bool = True):
@@ -87,5 +90,43 @@ class StackedActor(nn.Module):
     def sequence(self, obs: torch.Tensor, time: torch.Tensor) -> torch.Tensor:
         """Each agent's own macro-observation sequence ``[N, E, M, D]`` -> logits ``[N, E, M, A]``."""
         N, E, M, _ = obs.shape
-        y = self.encoder.unroll(self._inputs(obs, time))
+        y = self.encoder.unroll_padded(self._inputs(obs, time))
         return self._head(y.reshape(N, E * M, -1)).reshape(N, E, M, -1)
+
+    def prepare(self, batch: Batch) -> ActorInputs:
+        """Pack every agent's completed macro-actions (inputs, actions, masks) once per update."""
+        sel = batch.agent_valid  # [N, E, M], a prefix of each own sequence
+        packing, flat = Packing.of_mask(sel)
+        N, S = sel.shape[0], packing.rows
+        x = self._inputs(batch.agent_obs[sel], batch.agent_time[sel])
+        packed = x.new_zeros(N * S, x.shape[-1])
+        packed[flat] = x
+        action = batch.agent_action.new_zeros(N * S)
+        action[flat] = batch.agent_action[sel]
+        mask = None
+        if batch.agent_mask is not None:
+            mask = batch.agent_mask.new_ones(N * S, batch.agent_mask.shape[-1])
+            mask[flat] = batch.agent_mask[sel]
+            mask = mask.view(N, S, -1)
+        unpack = torch.full(sel.shape, N * S, dtype=torch.int64, device=sel.device)
+        unpack[sel] = flat
+        return ActorInputs(packed.view(N, S, -1), packing, action.view(N, S), mask, unpack)
+
+    def packed_logits(self, inputs: ActorInputs) -> torch.Tensor:
+        """Logits ``[N, S, A]`` at every packed row of :meth:`prepare`'s inputs."""
+        return self._head(self.encoder.unroll(inputs.x, inputs.packing))
+
+
+@dataclass
+class ActorInputs:
+    """Each agent's completed macro-actions of a batch, packed (see :class:`Packing`)."""
+
+    x: torch.Tensor  # [N, S, d_in] observation (+ time embedding) at each start
+    packing: Packing  # agent i's sequence e: its macro-actions of episode e
+    action: torch.Tensor  # [N, S] int64 (0 on rows no sequence covers)
+    mask: torch.Tensor | None  # [N, S, A] bool available actions (all on uncovered rows), or None
+    unpack: torch.Tensor  # [N, E, M] row of each macro-action in the flattened [N * S] rows, N * S on padding
+
+    def unpacked(self, v: torch.Tensor) -> torch.Tensor:
+        """Per-row values ``[N, S]`` -> ``[N, E, M]`` (0 on padding)."""
+        return torch.cat([v.reshape(-1), v.new_zeros(1)])[self.unpack]

@@ -1,33 +1,126 @@
 """Aggregation of agent tokens: a one-layer, non-causal, pre-LayerNorm GPT-2 block (spec 3.4).
 
 The "sequence" is the ``N`` agent tokens of one joint decision point; a learned position
-table indexed by agent gives each token its identity. Written with plain ``torch.nn``.
+table indexed by agent gives each token its identity. The linear maps and LayerNorms are
+plain ``torch.nn``; on the CPU the attention core, the tanh-GELU and the dropout masks are
+numba kernels with hand-written backward passes (:mod:`macmarl.networks.attention_kernels`),
+elsewhere the same arithmetic runs as tensor ops. All dropout masks of a pass are drawn at
+once (:func:`dropout_masks`).
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
 import torch
 from torch import nn
+from torch.autograd.function import once_differentiable
 from torch.nn import functional as F
 
+from macmarl.networks import attention_kernels as K
+from macmarl.networks.kernel_arrays import as_dtype, kernel_array, torch_dtype
 
-BROADCAST_MAX_TOKENS = 8
 
-
-def attend(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, dropout: float) -> torch.Tensor:
-    """``dropout(softmax(q k^T / sqrt(hd))) v`` for ``[rows, heads, N, hd]`` inputs.
-
-    With a handful of agent tokens per row, broadcast products beat the batched matmuls
-    inside ``scaled_dot_product_attention`` (~2x on CPU, forward and backward); longer
-    token sequences go to it.
-    """
-    if q.shape[-2] > BROADCAST_MAX_TOKENS:
-        return F.scaled_dot_product_attention(q, k, v, dropout_p=dropout)
+def attend(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, mask: torch.Tensor | None) -> torch.Tensor:
+    """``(softmax(q k^T / sqrt(hd)) * mask) v`` for ``[rows, heads, N, hd]`` inputs as tensor ops
+    (``mask [rows, heads, N, N]``: 0 or ``1 / (1 - p)``, or None); the reference of :class:`AttentionCore`."""
     scores = (q.unsqueeze(3) * k.unsqueeze(2)).sum(-1) * (1.0 / math.sqrt(q.shape[-1]))  # [rows, heads, N, N]
-    probs = F.dropout(torch.softmax(scores, dim=-1), dropout, training=dropout > 0)
+    probs = torch.softmax(scores, dim=-1)
+    if mask is not None:
+        probs = probs * mask
     return (probs.unsqueeze(-1) * v.unsqueeze(2)).sum(3)
+
+
+class AttentionCore(torch.autograd.Function):
+    """``apply(qkv [R * N, 3d], mask [R, heads, N, N] | None, heads, N) -> y [R * N, d]`` (CPU kernels)."""
+
+    @staticmethod
+    def forward(ctx, qkv: torch.Tensor, mask: torch.Tensor | None, heads: int, n_tokens: int) -> torch.Tensor:
+        RN, D3 = qkv.shape
+        x = kernel_array(qkv).reshape(RN // n_tokens, n_tokens, D3)
+        hd = D3 // 3 // heads
+        m = kernel_array(mask, torch_dtype(x)) if mask is not None else np.zeros((1, 1, 1, 1), x.dtype)
+        y = np.empty((RN, D3 // 3), x.dtype)
+        probs = np.empty((RN // n_tokens, heads, n_tokens, n_tokens), x.dtype)
+        K.attention_forward(x, m, heads, 1.0 / math.sqrt(hd), mask is not None, y.reshape(x.shape[0], n_tokens, -1),
+                            probs)
+        if ctx is not None:
+            ctx.heads, ctx.masked, ctx.dtype = heads, mask is not None, qkv.dtype
+            ctx.arrays = (x, probs, m)
+        return torch.from_numpy(y)
+
+    @staticmethod
+    @once_differentiable
+    def backward(ctx, d_y: torch.Tensor):
+        x, probs, m = ctx.arrays
+        R, N, D3 = x.shape
+        hd = D3 // 3 // ctx.heads
+        d_x = np.zeros_like(x)
+        K.attention_backward(kernel_array(d_y, torch_dtype(x)).reshape(R, N, -1), x, probs, m, ctx.heads,
+                             1.0 / math.sqrt(hd), ctx.masked, d_x)
+        return as_dtype(torch.from_numpy(d_x.reshape(R * N, D3)), ctx.dtype), None, None, None
+
+
+class GeluTanh(torch.autograd.Function):
+    """``F.gelu(x, approximate="tanh")`` with CPU kernels for both passes (float32 and float64)."""
+
+    @staticmethod
+    def forward(ctx, x: torch.Tensor) -> torch.Tensor:
+        a = kernel_array(x)
+        y = np.empty_like(a)
+        K.gelu_forward(a.reshape(-1), y.reshape(-1), *K.exp_workspace(a.dtype))
+        if ctx is not None:
+            ctx.dtype, ctx.x = x.dtype, a
+        return as_dtype(torch.from_numpy(y), x.dtype)
+
+    @staticmethod
+    @once_differentiable
+    def backward(ctx, d_y: torch.Tensor):
+        a = ctx.x
+        d_x = np.empty_like(a)
+        K.gelu_backward(a.reshape(-1), kernel_array(d_y, torch_dtype(a)).reshape(-1), d_x.reshape(-1),
+                        *K.exp_workspace(a.dtype))
+        return as_dtype(torch.from_numpy(d_x), ctx.dtype)
+
+
+def gelu_tanh(x: torch.Tensor) -> torch.Tensor:
+    """tanh-GELU: the kernels for float CPU tensors; torch's own for bf16 (autocast: no conversion
+    passes) and on other devices."""
+    if x.device.type != "cpu" or x.dtype == torch.bfloat16:
+        return F.gelu(x, approximate="tanh")
+    if torch.is_grad_enabled() and x.requires_grad:
+        return GeluTanh.apply(x)
+    return GeluTanh.forward(None, x)
+
+
+def attention_core(qkv: torch.Tensor, mask: torch.Tensor | None, heads: int, n_tokens: int) -> torch.Tensor:
+    """``qkv [R * N, 3d]`` (``N = n_tokens`` per row) -> ``[R * N, d]``: per row and head
+    ``(softmax(q k^T / sqrt(hd)) * mask) v``."""
+    if qkv.device.type != "cpu":
+        RN, D3 = qkv.shape
+        R, d = RN // n_tokens, D3 // 3
+        q, k, v = (t.reshape(R, n_tokens, heads, d // heads).transpose(1, 2) for t in qkv.split(d, dim=-1))
+        return attend(q, k, v, mask).transpose(1, 2).reshape(RN, d)
+    if torch.is_grad_enabled() and qkv.requires_grad:
+        return AttentionCore.apply(qkv, mask, heads, n_tokens)
+    return AttentionCore.forward(None, qkv, mask, heads, n_tokens)
+
+
+def dropout_masks(p: float, shapes: list[tuple[int, ...]], device: torch.device) -> list[torch.Tensor]:
+    """Inverted-dropout masks (0 with probability ``p``, else ``1 / (1 - p)``) of the given shapes,
+    all drawn in one pass: on the CPU by :func:`attention_kernels.dropout_mask` keyed by one seed
+    from torch's generator, elsewhere by ``torch.rand``."""
+    sizes = [math.prod(s) for s in shapes]
+    scale = 1.0 / (1.0 - p)
+    if device.type == "cpu":
+        arr = np.empty(sum(sizes), np.float32)
+        seed = int(torch.randint(0, 1 << 62, (1,)))
+        K.dropout_mask(arr, seed, round(p * (1 << K.UNIFORM_BITS)), scale)
+        buf = torch.from_numpy(arr)
+    else:
+        buf = torch.rand(sum(sizes), device=device).ge_(p).mul_(scale)
+    return [m.view(s) for m, s in zip(buf.split(sizes), shapes)]
 
 
 class AgentAttentionBlock(nn.Module):
@@ -61,15 +154,15 @@ class AgentAttentionBlock(nn.Module):
     def forward(self, tokens: torch.Tensor, dropout: bool) -> torch.Tensor:
         """``tokens [rows, N, d]`` -> ``[rows, N, d]``; ``dropout`` switches all dropouts."""
         R, N, d = tokens.shape
-        p = self.p if dropout else 0.0
-        x = F.dropout(tokens + self.pos.weight[:N], p, training=p > 0)
-        h = self.ln1(x)
-        q, k, v = self.qkv(h).split(d, dim=-1)
-        hd = d // self.n_heads
-        q, k, v = (t.reshape(R, N, self.n_heads, hd).transpose(1, 2) for t in (q, k, v))
-        y = attend(q, k, v, p)
-        y = y.transpose(1, 2).reshape(R, N, d)
-        x = x + F.dropout(self.attn_proj(y), p, training=p > 0)
-        h = F.gelu(self.fc(self.ln2(x)), approximate="tanh")
-        x = x + F.dropout(self.mlp_proj(h), p, training=p > 0)
-        return self.ln_f(x)
+        x = (tokens + self.pos.weight[:N]).view(R * N, d)  # 2-D from here: linear maps without reshapes
+        m_emb = m_probs = m_attn = m_mlp = None
+        if dropout and self.p > 0:
+            m_emb, m_probs, m_attn, m_mlp = dropout_masks(
+                self.p, [(R * N, d), (R, self.n_heads, N, N), (R * N, d), (R * N, d)], tokens.device)
+            x = x * m_emb
+        y = attention_core(self.qkv(self.ln1(x)), m_probs, self.n_heads, N)
+        a = self.attn_proj(y)
+        x = x + (a * m_attn if m_attn is not None else a)
+        m = self.mlp_proj(gelu_tanh(self.fc(self.ln2(x))))
+        x = x + (m * m_mlp if m_mlp is not None else m)
+        return self.ln_f(x).view(R, N, d)

@@ -3,8 +3,9 @@ macro-observations, "last available" gathering to the joint decision points, att
 over agent tokens, mean-pooled PopArt value head.
 
 Critics share one interface so the learner can swap them by config:
-``prepare(batch) -> context`` (index work done once per iteration) and
-``forward(batch, context, dropout) -> normalised values [E, P]`` at every decision point
+``prepare(batch) -> inputs`` (the gathering, packing and index work that no parameter
+touches, done once per update and shared by the online and target critics) and
+``forward(inputs, dropout) -> normalised values [E, P]`` at every decision point
 ``l_0..l_K`` (0 on padding); ``critic.popart`` holds the value statistics.
 """
 
@@ -17,6 +18,7 @@ from torch import nn
 
 from macmarl.buffer import Batch
 from macmarl.networks.attention import AgentAttentionBlock
+from macmarl.networks.gru_sequence import Packing
 from macmarl.networks.popart import PopArt
 from macmarl.networks.stacked import LEAKY_GAIN, StackedEncoder
 from macmarl.networks.time_embedding import SinusoidalTimeEmbedding
@@ -25,26 +27,22 @@ VALUE_HEADS = ("mean_linear", "max_linear")
 
 
 @dataclass
-class EncoderIndex:
-    """Where each agent's encoder steps: packed positions of its selected points and the gather back."""
+class CriticInputs:
+    """A batch as the agent-centric critic reads it, built once per update (no parameters involved)."""
 
-    agent: torch.Tensor  # [S] agent index of each selected (e, k, i)
-    episode: torch.Tensor  # [S]
-    point: torch.Tensor  # [S]
-    rank: torch.Tensor  # [S] position in the agent's packed sequence
-    gather: torch.Tensor  # [N, E, P] packed position of the latest selected point at or before k
-    length: int  # longest packed sequence
+    x: torch.Tensor  # [N, S, d_in] each agent's encoder inputs (observation + time embedding), packed
+    packing: Packing  # agent i's sequence e: its selected points of episode e
+    tokens: torch.Tensor  # [R * N] row of the flattened [N * S] encoder outputs holding agent i's latest step at point r
+    points: torch.Tensor  # [R] flat index in [E * P] of the R valid points
+    shape: tuple[int, int]  # (E, P)
 
 
-def encoder_index(start: torch.Tensor, valid: torch.Tensor, duplicate: bool = False) -> EncoderIndex:
-    """Packing of the points where each agent has a new macro-observation (every valid point if ``duplicate``)."""
+def encoder_selection(start: torch.Tensor, valid: torch.Tensor, duplicate: bool = False) -> torch.Tensor:
+    """``[N, E, P]``: the points where each agent's encoder steps, i.e. where it has a new
+    macro-observation (every valid point if ``duplicate``); every agent starts at ``l_0``."""
     sel = valid[:, :, None].expand_as(start).clone() if duplicate else (start & valid[:, :, None])
-    sel[:, 0] = valid[:, 0, None]  # every agent starts at l_0
-    count = sel.long().cumsum(dim=1)  # [E, P, N]
-    e, k, i = sel.nonzero(as_tuple=True)
-    rank = count[e, k, i] - 1
-    gather = (count - 1).clamp(min=0).permute(2, 0, 1).contiguous()
-    return EncoderIndex(i, e, k, rank, gather, int(count[:, -1].max()) if count.numel() else 1)
+    sel[:, 0] = valid[:, 0, None]
+    return sel.permute(2, 0, 1)
 
 
 class AgentCentricCritic(nn.Module):
@@ -73,26 +71,38 @@ class AgentCentricCritic(nn.Module):
             head_in = int(mlp[1])
         self.popart = PopArt(head_in, popart_beta, enabled=use_popart)
 
-    def prepare(self, batch: Batch) -> EncoderIndex:
-        return encoder_index(batch.point_start, batch.point_valid, self.duplicate)
-
-    def forward(self, batch: Batch, index: EncoderIndex, dropout: bool) -> torch.Tensor:
-        obs = batch.point_obs  # [E, P, N, D]
-        E, P, N, _ = obs.shape
-        x = obs[index.episode, index.point, index.agent]
-        if self.time_emb is not None:
-            x = torch.cat([x, self.time_emb(batch.point_time[index.episode, index.point])], dim=-1)
-        packed = x.new_zeros(N, E, index.length, x.shape[-1])
-        packed[index.agent, index.episode, index.rank] = x
-        y = self.encoder.unroll(packed)  # [N, E, C, H]
-        feats = torch.gather(y, 2, index.gather[..., None].expand(-1, -1, -1, self.hidden))  # [N, E, P, H]
+    def prepare(self, batch: Batch) -> CriticInputs:
+        """Gather and pack every agent's encoder inputs and the token indices (once per update)."""
         valid = batch.point_valid
-        tokens = feats.permute(1, 2, 0, 3)[valid]  # [R, N, H] real points only
+        sel = encoder_selection(batch.point_start, valid, self.duplicate)  # [N, E, P]
+        packing, flat = Packing.of_mask(sel)
+        i, e, k = sel.nonzero(as_tuple=True)
+        x = batch.point_obs[e, k, i]
+        if self.time_emb is not None:
+            x = torch.cat([x, self.time_emb(batch.point_time[e, k])], dim=-1)
+        N, E, P = sel.shape
+        packed = x.new_zeros(N * packing.rows, x.shape[-1])
+        packed[flat] = x
+        # agent i's latest encoder step at or before each point: its row start + (count so far - 1)
+        length = sel.sum(dim=2)
+        start = torch.cumsum(length, dim=1) - length
+        agent = torch.arange(N, device=sel.device)[:, None, None]
+        latest = agent * packing.rows + start[..., None] + torch.cumsum(sel, dim=2) - 1  # [N, E, P]
+        tokens = latest.permute(1, 2, 0)[valid].reshape(-1)
+        points = valid.reshape(-1).nonzero().squeeze(1)
+        return CriticInputs(packed.view(N, packing.rows, -1), packing, tokens, points, (E, P))
+
+    def forward(self, inputs: CriticInputs, dropout: bool) -> torch.Tensor:
+        """Normalised values ``[E, P]`` at every decision point (0 on padding)."""
+        y = self.encoder.unroll(inputs.x, inputs.packing)  # [N, S, H]
+        N = y.shape[0]
+        tokens = y.reshape(-1, self.hidden)[inputs.tokens].view(-1, N, self.hidden)  # [R, N, H] real points only
         if self.attention is not None:
             out = self.attention(tokens, dropout)
             pooled = out.mean(dim=1) if self.value_head == "mean_linear" else out.max(dim=1).values
         else:
             pooled = torch.nn.functional.leaky_relu(self.mix(tokens.reshape(tokens.shape[0], -1)))
-        values = torch.zeros(E, P, dtype=pooled.dtype, device=pooled.device)
-        values[valid] = self.popart(pooled)
-        return values
+        E, P = inputs.shape
+        with torch.autocast(pooled.device.type, enabled=False):  # the value head stays float32 under bf16
+            values = self.popart(pooled.to(self.popart.linear.weight.dtype))
+        return values.new_zeros(E * P).index_copy(0, inputs.points, values).view(E, P)

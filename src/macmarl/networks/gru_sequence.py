@@ -1,38 +1,147 @@
-"""A stacked GRU unroll with a hand-written backward pass: the training hot path of every encoder.
+"""The stacked GRU unroll over ragged sequences, with a hand-written backward: the training
+hot path of every per-agent encoder.
 
-Letting autograd record the step-by-step unroll costs ~10 graph nodes per step and, in the
-backward pass, two tiny batched matmuls per step (one of them for the weight gradient).
-:class:`GRUSequence` runs the same forward ops (so outputs are bitwise those of
-``StackedGRU.step`` applied step by step), saves the gates, and in the backward pass
-precomputes every gate derivative for all steps at once; the sequential part is then one
-multiply and one ``baddbmm`` per step, and the weight and bias gradients are one matmul
-and one sum over all steps. Gradients equal autograd's up to float rounding (the sums are
-taken in a different order); ``tests/test_gru_sequence.py`` checks them in float64.
+Sequences are *packed*: agent ``i``'s sequences lie one after the other on its row axis
+(:class:`Packing`), so the layers before the recurrence run on real steps only and the
+unroll skips padding. ``gru_unroll(gi, b_hh, w_hh, packing)`` maps input gates
+``gi [N, S, 3H]`` (``x W_ih + b_ih``) to outputs ``[N, S, H]`` (zeros on rows no sequence
+covers), each sequence from a zero state; gates in PyTorch's order r, z, n.
 
-Shapes: ``N`` agents (stacked weights), ``R`` rows, ``T`` steps, ``H`` hidden units; gates
-in PyTorch's order r, z, n.
+Two backends, one recurrence:
+
+* CPU tensors: the numba kernels of :mod:`macmarl.networks.gru_kernels`, one call per layer
+  and pass for the forward and one for the backward (the weight and bias gradients are then
+  one ``bmm`` and one sum over all rows);
+* other devices: the same recurrence as tensor ops, one step of every sequence at a time on
+  a padded time-major copy, with the gate derivatives of all steps computed at once in the
+  backward pass (one multiply and one ``baddbmm`` per step).
+
+They agree to float rounding (different summation orders); ``tests/test_gru_sequence.py``
+checks both against autograd through ``StackedGRU.step``.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
+import numpy as np
 import torch
 from torch.autograd.function import once_differentiable
 
+from macmarl.networks import gru_kernels
+from macmarl.networks.kernel_arrays import as_dtype, kernel_array, torch_dtype
 
-def gru_forward(gi: torch.Tensor, h0: torch.Tensor, b_hh: torch.Tensor, w_hh: torch.Tensor,
-                save: bool = False) -> tuple[torch.Tensor, ...]:
-    """Unroll from time-major input gates ``gi [T, N, R, 3H]`` (``x W_ih + b_ih``) and ``h0 [N, R, H]``.
 
-    Returns ``(out [T, N, R, H],)`` or, with ``save``, also the gates the backward pass needs:
-    ``rz [T, N, R, 2H]`` (sigmoid outputs), ``n [T, N, R, H]`` and ``gh [T, N, R, 3H]``.
-    """
+@dataclass
+class Packing:
+    """Ragged sequences of ``N`` agents: sequence ``e`` of agent ``i`` is rows
+    ``start[i, e] .. start[i, e] + length[i, e] - 1`` of that agent's ``rows``-long axis."""
+
+    start: np.ndarray  # [N, E] int64
+    length: np.ndarray  # [N, E] int64
+    rows: int
+    _padded: dict = field(default_factory=dict, repr=False)  # device -> (pad, unpad) of the tensor-op backend
+
+    @staticmethod
+    def padded(n: int, r: int, t: int) -> Packing:
+        """``r`` full-length sequences of ``t`` steps per agent, row ``r_ * t + t_`` (a reshaped ``[N, R, T]``)."""
+        start = np.broadcast_to(np.arange(r, dtype=np.int64) * t, (n, r)).copy()
+        return Packing(start, np.full((n, r), t, dtype=np.int64), r * t)
+
+    @staticmethod
+    def of_mask(sel: torch.Tensor) -> tuple[Packing, torch.Tensor]:
+        """Pack the ``True`` entries of ``sel [N, E, C]`` (in order along ``C``) as agent ``i``'s sequence ``e``.
+
+        Returns the packing and ``flat [n_true]``: the row of every true entry (in
+        ``sel.nonzero()`` order) in the flattened ``[N * rows]`` axis.
+        """
+        length = sel.sum(dim=2)  # [N, E]
+        total = length.sum(dim=1)  # [N]
+        start = torch.cumsum(length, dim=1) - length
+        rows = max(int(total.max()), 1) if total.numel() else 1
+        i, e, _ = sel.nonzero(as_tuple=True)
+        rank = torch.cumsum(sel, dim=2)[sel] - 1
+        flat = i * rows + start[i, e] + rank
+        return Packing(start.cpu().numpy().astype(np.int64), length.cpu().numpy().astype(np.int64), rows), flat
+
+    def pad_index(self, device: torch.device) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(pad [T, N, E], unpad [N * rows])`` of the tensor-op backend: where each padded time-major
+        position reads in the flattened rows (``N * rows`` = an appended zero row), and back."""
+        key = str(device)
+        if key not in self._padded:
+            N, E = self.start.shape
+            T = max(int(self.length.max()), 1) if self.length.size else 1
+            t = np.arange(T)[:, None, None]
+            real = t < self.length[None]
+            pad = np.where(real, np.arange(N)[None, :, None] * self.rows + self.start[None] + t, N * self.rows)
+            unpad = np.full(N * self.rows, T * N * E, dtype=np.int64)
+            unpad[pad[real]] = np.flatnonzero(real)
+            self._padded[key] = (torch.from_numpy(pad).to(device), torch.from_numpy(unpad).to(device))
+        return self._padded[key]
+
+
+def gru_unroll(gi: torch.Tensor, b_hh: torch.Tensor, w_hh: torch.Tensor, packing: Packing) -> torch.Tensor:
+    """``gi [N, S, 3H]``, ``b_hh [N, 1, 3H]``, ``w_hh [N, H, 3H]`` -> ``[N, S, H]`` (see the module docstring)."""
+    fn = KernelUnroll if gi.device.type == "cpu" else TensorOpUnroll
+    if torch.is_grad_enabled() and (gi.requires_grad or b_hh.requires_grad or w_hh.requires_grad):
+        return fn.apply(gi, b_hh, w_hh, packing)
+    with torch.no_grad():
+        return fn.forward(None, gi, b_hh, w_hh, packing)
+
+
+class KernelUnroll(torch.autograd.Function):
+    """CPU backend: :func:`gru_kernels.gru_forward` / :func:`gru_kernels.gru_backward`."""
+
+    @staticmethod
+    def forward(ctx, gi: torch.Tensor, b_hh: torch.Tensor, w_hh: torch.Tensor, packing: Packing) -> torch.Tensor:
+        x = kernel_array(gi)
+        N, S, G = x.shape
+        H = G // 3
+        w = kernel_array(w_hh, torch_dtype(x))
+        b = kernel_array(b_hh, torch_dtype(x)).reshape(N, G)
+        save = ctx is not None
+        out = np.zeros((N, S, H), x.dtype)
+        rz = np.empty((N, S, 2 * H) if save else (1, 1, 1), x.dtype)
+        n_gate = np.empty((N, S, H), x.dtype) if save else rz
+        gh_n = np.empty((N, S, H), x.dtype) if save else rz
+        gru_kernels.gru_forward(x, w, b, packing.start, packing.length, out, rz, n_gate, gh_n, save)
+        if save:
+            # NumPy arrays on ctx instead of save_for_backward: nothing modifies them in place, and
+            # the backward reads them without a round trip through tensors
+            ctx.arrays, ctx.packing = (w, out, rz, n_gate, gh_n), packing
+            ctx.dtypes = (gi.dtype, b_hh.dtype, w_hh.dtype)
+        return torch.from_numpy(out)
+
+    @staticmethod
+    @once_differentiable
+    def backward(ctx, d_out: torch.Tensor):
+        w, out, rz, n_gate, gh_n = ctx.arrays
+        packing = ctx.packing
+        N, S, H = out.shape
+        d_gi = np.zeros((N, S, 3 * H), out.dtype)
+        d_gh = np.zeros((N, S, 3 * H), out.dtype)
+        h_prev = np.zeros((N, S, H), out.dtype)
+        gru_kernels.gru_backward(kernel_array(d_out, torch_dtype(out)), out, rz, n_gate, gh_n,
+                                 np.ascontiguousarray(w.transpose(0, 2, 1)), packing.start, packing.length,
+                                 d_gi, d_gh, h_prev)
+        gi_dt, b_dt, w_dt = ctx.dtypes
+        d_b = as_dtype(torch.from_numpy(d_gh.sum(axis=1, keepdims=True)), b_dt) if ctx.needs_input_grad[1] else None
+        d_w = None
+        if ctx.needs_input_grad[2]:
+            d_w = as_dtype(torch.bmm(torch.from_numpy(h_prev).transpose(1, 2), torch.from_numpy(d_gh)), w_dt)
+        return as_dtype(torch.from_numpy(d_gi), gi_dt) if ctx.needs_input_grad[0] else None, d_b, d_w, None
+
+
+def _steps(gi: torch.Tensor, b_hh: torch.Tensor, w_hh: torch.Tensor, save: bool) -> tuple[torch.Tensor, ...]:
+    """The recurrence as tensor ops on time-major ``gi [T, N, R, 3H]`` from a zero state ->
+    ``out [T, N, R, H]`` and, with ``save``, ``rz``, ``n``, ``gh`` of every step."""
     T, N, R, G = gi.shape
     H = G // 3
     out = gi.new_empty(T, N, R, H)
     rz = gi.new_empty(T, N, R, 2 * H) if save else None
     n_all = gi.new_empty(T, N, R, H) if save else None
     gh_all = gi.new_empty(T, N, R, G) if save else None
-    h = h0
+    h = gi.new_zeros(N, R, H)
     for t in range(T):
         gh = torch.baddbmm(b_hh, h, w_hh, out=gh_all[t]) if save else torch.baddbmm(b_hh, h, w_hh)
         g = gi[t]
@@ -45,41 +154,64 @@ def gru_forward(gi: torch.Tensor, h0: torch.Tensor, b_hh: torch.Tensor, w_hh: to
     return (out, rz, n_all, gh_all) if save else (out,)
 
 
-class GRUSequence(torch.autograd.Function):
-    """``apply(gi [T, N, R, 3H], h0 [N, R, H], b_hh [N, 1, 3H], w_hh [N, H, 3H]) -> out [T, N, R, H]``."""
+def _to_padded(x: torch.Tensor, pad: torch.Tensor) -> torch.Tensor:
+    """Flattened rows ``[N, S, F]`` -> padded time-major ``[T, N, E, F]`` (zeros past each sequence's end)."""
+    flat = x.reshape(-1, x.shape[-1])
+    return torch.cat([flat, flat.new_zeros(1, flat.shape[1])])[pad]
+
+
+def _to_rows(x: torch.Tensor, unpad: torch.Tensor, n: int, rows: int) -> torch.Tensor:
+    flat = x.reshape(-1, x.shape[-1])
+    return torch.cat([flat, flat.new_zeros(1, flat.shape[1])])[unpad].reshape(n, rows, -1)
+
+
+class TensorOpUnroll(torch.autograd.Function):
+    """Device backend: :func:`_steps` on a padded copy (positions past a sequence's end see zero
+    input gates, and their outputs and gradients are dropped)."""
 
     @staticmethod
-    def forward(ctx, gi: torch.Tensor, h0: torch.Tensor, b_hh: torch.Tensor, w_hh: torch.Tensor) -> torch.Tensor:
-        out, rz, n, gh = gru_forward(gi, h0, b_hh, w_hh, save=True)
-        ctx.save_for_backward(h0, w_hh, out, rz, n, gh)
-        return out
+    def forward(ctx, gi: torch.Tensor, b_hh: torch.Tensor, w_hh: torch.Tensor, packing: Packing) -> torch.Tensor:
+        N, S, G = gi.shape
+        pad, unpad = packing.pad_index(gi.device)
+        gi_t = _to_padded(gi.detach(), pad)
+        b, w = b_hh.detach().to(gi.dtype), w_hh.detach().to(gi.dtype)
+        if ctx is None:
+            return _to_rows(_steps(gi_t, b, w, False)[0], unpad, N, S)
+        out, rz, n, gh = _steps(gi_t, b, w, True)
+        ctx.packing, ctx.dtypes = packing, (gi.dtype, b_hh.dtype, w_hh.dtype)
+        ctx.save_for_backward(w, out, rz, n, gh)
+        return _to_rows(out, unpad, N, S)
 
     @staticmethod
     @once_differentiable
-    def backward(ctx, d_out: torch.Tensor):
-        h0, w_hh, out, rz, n, gh = ctx.saved_tensors
+    def backward(ctx, d_rows: torch.Tensor):
+        w_hh, out, rz, n, gh = ctx.saved_tensors
         T, N, R, H = out.shape
-        h_prev = torch.cat([h0[None], out[:-1]], dim=0)
+        S = ctx.packing.rows
+        pad, unpad = ctx.packing.pad_index(out.device)
+        d_out = _to_padded(d_rows.to(out.dtype), pad)
+        h_prev = torch.cat([out.new_zeros(1, N, R, H), out[:-1]], dim=0)
         r, z = rz[..., :H], rz[..., H:]
         # d h_t / d(pre-activations), all steps at once; g_t (the total gradient reaching h_t)
         # multiplies each of them: d pre_r = g K_r, d pre_z = g K_z, d gh_n = g K_n, d gi_n = g A.
         a = (1.0 - z) * (1.0 - n * n)
         k_gh = torch.stack([a * gh[..., 2 * H:] * r * (1.0 - r), (h_prev - n) * z * (1.0 - z), a * r], dim=3)
         w_t = w_hh.transpose(1, 2).contiguous()  # [N, 3H, H]
-        d_out = d_out.contiguous()
         g_all = torch.empty_like(out)
         d_gh = torch.empty_like(gh).view(T, N, R, 3, H)
-        carry = torch.zeros_like(h0)
+        carry = torch.zeros_like(out[0])
         for t in range(T - 1, -1, -1):
             g = torch.add(d_out[t], carry, out=g_all[t])
             torch.mul(k_gh[t], g[..., None, :], out=d_gh[t])
             carry = torch.baddbmm(g * z[t], d_gh[t].view(N, R, 3 * H), w_t)
         d_gh = d_gh.view(T, N, R, 3 * H)
-        d_gi = torch.cat([d_gh[..., : 2 * H], g_all * a], dim=-1) if ctx.needs_input_grad[0] else None
-        d_h0 = carry if ctx.needs_input_grad[1] else None
-        d_b = d_gh.sum(dim=(0, 2))[:, None] if ctx.needs_input_grad[2] else None
+        gi_dt, b_dt, w_dt = ctx.dtypes
+        d_gi = None
+        if ctx.needs_input_grad[0]:
+            d_gi = _to_rows(torch.cat([d_gh[..., : 2 * H], g_all * a], dim=-1), unpad, N, S).to(gi_dt)
+        d_b = d_gh.sum(dim=(0, 2))[:, None].to(b_dt) if ctx.needs_input_grad[1] else None
         d_w = None
-        if ctx.needs_input_grad[3]:
+        if ctx.needs_input_grad[2]:
             hp = h_prev.permute(1, 3, 0, 2).reshape(N, H, T * R)
-            d_w = torch.bmm(hp, d_gh.permute(1, 0, 2, 3).reshape(N, T * R, 3 * H))
-        return d_gi, d_h0, d_b, d_w
+            d_w = torch.bmm(hp, d_gh.permute(1, 0, 2, 3).reshape(N, T * R, 3 * H)).to(w_dt)
+        return d_gi, d_b, d_w, None

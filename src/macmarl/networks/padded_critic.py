@@ -11,18 +11,29 @@ the GRU advances once per joint decision point for all agents together:
   ``forward`` returns ``[N, E, P]``.
 
 Same interface as :class:`~macmarl.networks.critic.AgentCentricCritic`: ``prepare(batch)``,
-``forward(batch, context, dropout)`` (values at ``l_0..l_K``, 0 on padding) and ``popart``.
+``forward(inputs, dropout)`` (values at ``l_0..l_K``, 0 on padding) and ``popart``.
 There is no dropout in these networks; the argument is accepted for the interface.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
+import numpy as np
 import torch
 from torch import nn
 
 from macmarl.buffer import Batch
+from macmarl.networks.gru_sequence import Packing
 from macmarl.networks.popart import PopArt
 from macmarl.networks.stacked import LEAKY_GAIN, StackedEncoder, StackedLinear
+
+
+@dataclass
+class PaddedInputs:
+    joint: torch.Tensor  # [C, E * P, N * D] the padded joint view, one row per point (a broadcast over critics)
+    packing: Packing  # sequence e: the points l_0..l_K of episode e
+    valid: torch.Tensor  # [E, P] bool
 
 
 class PaddedJointCritic(nn.Module):
@@ -49,19 +60,26 @@ class PaddedJointCritic(nn.Module):
             nn.init.zeros_(self.popart.linear.bias)
         self.out = StackedLinear(n_critics, c1, 1, 1.0) if n_critics > 1 else None
 
-    def prepare(self, batch: Batch) -> None:
-        return None
-
-    def forward(self, batch: Batch, index: None = None, dropout: bool = False) -> torch.Tensor:
+    def prepare(self, batch: Batch) -> PaddedInputs:
+        """The joint observation at every point, one sequence per episode up to its last valid point."""
         obs = batch.point_obs  # [E, P, N, D]: the padded view
         E, P, N, D = obs.shape
         if N != self.n_agents:
             raise ValueError(f"critic built for {self.n_agents} agents got observations of {N}")
-        joint = obs.reshape(1, E, P, N * D).expand(self.n_critics, -1, -1, -1)
-        y = self.encoder.unroll(joint)  # [C, E, P, H]
-        y = torch.nn.functional.leaky_relu(self.fc3(y.reshape(self.n_critics, E * P, -1)))
+        joint = obs.reshape(1, E * P, N * D).expand(self.n_critics, -1, -1)
+        length = batch.point_valid.sum(dim=1).cpu().numpy().astype(np.int64)
+        packing = Packing.padded(self.n_critics, E, P)
+        packing.length[:] = length[None]
+        return PaddedInputs(joint, packing, batch.point_valid)
+
+    def forward(self, inputs: PaddedInputs, dropout: bool = False) -> torch.Tensor:
+        valid = inputs.valid
+        E, P = valid.shape
+        y = self.encoder.unroll(inputs.joint, inputs.packing)  # [C, E * P, H]
+        y = torch.nn.functional.leaky_relu(self.fc3(y))
         if self.out is None:
-            values = self.popart(y).reshape(E, P)
+            with torch.autocast(y.device.type, enabled=False):  # the value head stays float32 under bf16
+                values = self.popart(y.to(self.popart.linear.weight.dtype)).reshape(E, P)
         else:
-            values = self.out(y).reshape(self.n_critics, E, P)
-        return values * batch.point_valid.to(values.dtype)
+            values = self.out(y).to(self.fc3.weight.dtype).reshape(self.n_critics, E, P)
+        return values * valid.to(values.dtype)

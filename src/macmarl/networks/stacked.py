@@ -3,7 +3,7 @@
 Agents never share parameters, yet the hot path evaluates all of them together: weights
 are stored as ``[N, in, out]`` and inputs as ``[N, rows, in]`` so one ``torch.baddbmm`` is
 one layer for every agent. :class:`StackedGRU` is a hand-written GRU cell (PyTorch's gate
-layout and initialisation) with a sequence unroll for training.
+layout and initialisation) with a packed-sequence unroll for training.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import math
 import torch
 from torch import nn
 
-from macmarl.networks.gru_sequence import GRUSequence, gru_forward
+from macmarl.networks.gru_sequence import Packing, gru_unroll
 
 LEAKY_GAIN = nn.init.calculate_gain("leaky_relu")  # sqrt(2 / (1 + 0.01^2)), the reference's hidden gain
 
@@ -115,22 +115,15 @@ class StackedGRU(_FastParams):
         gi = torch.baddbmm(b_ih, x, w_ih)
         return self._cell(gi[..., : 2 * self.hidden], gi[..., 2 * self.hidden:], h, b_hh, w_hh)
 
-    def unroll(self, x: torch.Tensor, h0: torch.Tensor | None = None) -> torch.Tensor:
-        """``x [N, rows, T, d_in]`` from ``h0`` (zeros) -> outputs ``[N, rows, T, H]`` (a permuted view).
+    def unroll(self, x: torch.Tensor, packing: Packing) -> torch.Tensor:
+        """Packed sequences ``x [N, S, d_in]`` (see :class:`Packing`), each from a zero state ->
+        outputs ``[N, S, H]`` (zeros on rows no sequence covers).
 
-        Same values as ``step`` applied ``T`` times; with gradients enabled the unroll is one
-        :class:`GRUSequence` node with a hand-written backward pass.
+        Same values as ``step`` applied along each sequence, to float rounding; one kernel
+        call per pass, with a hand-written backward (:mod:`macmarl.networks.gru_sequence`).
         """
-        N, R, T, _ = x.shape
         b_ih, w_ih, b_hh, w_hh = self.tensors()
-        gi = torch.baddbmm(b_ih, x.reshape(N, R * T, -1), w_ih).reshape(N, R, T, -1)
-        gi = gi.permute(2, 0, 1, 3).contiguous()  # time-major: one contiguous block per step
-        h = x.new_zeros(N, R, self.hidden) if h0 is None else h0
-        if torch.is_grad_enabled() and (gi.requires_grad or h.requires_grad or w_hh.requires_grad):
-            out = GRUSequence.apply(gi, h, b_hh, w_hh)
-        else:
-            out = gru_forward(gi, h, b_hh, w_hh)[0]
-        return out.permute(1, 2, 0, 3)
+        return gru_unroll(torch.baddbmm(b_ih, x, w_ih), b_hh, w_hh, packing)
 
 
 class StackedEncoder(nn.Module):
@@ -150,8 +143,11 @@ class StackedEncoder(nn.Module):
     def step(self, x: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
         return self.gru.step(self.features(x), h)
 
-    def unroll(self, x: torch.Tensor) -> torch.Tensor:
-        """``[N, rows, T, d_in]`` -> ``[N, rows, T, H]`` from a zero state."""
+    def unroll(self, x: torch.Tensor, packing: Packing) -> torch.Tensor:
+        """Packed sequences ``[N, S, d_in]`` -> ``[N, S, H]``, each from a zero state."""
+        return self.gru.unroll(self.features(x), packing)
+
+    def unroll_padded(self, x: torch.Tensor) -> torch.Tensor:
+        """Equal-length sequences ``[N, rows, T, d_in]`` -> ``[N, rows, T, H]``."""
         N, R, T, D = x.shape
-        f = self.features(x.reshape(N, R * T, D)).reshape(N, R, T, -1)
-        return self.gru.unroll(f)
+        return self.unroll(x.reshape(N, R * T, D), Packing.padded(N, R, T)).reshape(N, R, T, -1)
