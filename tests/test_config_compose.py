@@ -58,8 +58,8 @@ def composed():
 
 
 def test_every_pair_is_composed():
-    assert len(ALGOS) == 11 and len(ENVS) == 24
-    assert "acac_eps0.005" in ALGOS and "ovcA11_N6" in ENVS
+    assert len(ALGOS) == 11 and len(ENVS) == 25  # the paper's 24 envs and MPE2 spread via env.entry_point
+    assert "acac_eps0.005" in ALGOS and "ovcA11_N6" in ENVS and "mpe_spread3" in ENVS
 
 
 def test_each_algorithm_keeps_its_own_values_on_every_env(composed):
@@ -86,7 +86,7 @@ def test_algorithms_pin_what_defines_them(composed):
 def test_plain_acac_gets_the_papers_per_env_rows(composed):
     pairs, _, _ = composed
     golden = yaml.safe_load(GOLDEN.read_text())
-    assert sorted(golden) == ENVS
+    assert sorted(golden) == [env for env in ENVS if env != "mpe_spread3"]  # the snapshot predates it
     for env, sections in golden.items():
         got = _leaves(_plain(pairs["acac", env], resolve=True))
         wrong = {k: (got.get(k), v) for k, v in _leaves(sections).items() if got.get(k) != v}

@@ -65,3 +65,14 @@ def test_acac_trains_on_the_wrapped_mpe_env(tmp_path):
     assert status["status"] == "finished" and status["env"] == "mpe_spread3"
     assert result.timesteps >= 400 and np.isfinite(result.final_return)
     assert -80.0 < result.final_return < 0.0  # MPE's spread reward is a negative distance sum
+
+
+def test_macmarl_train_reaches_the_wrapped_env_by_its_config_name(tmp_path):
+    from macmarl.train import compose_config
+    from macmarl.trainer import run_training
+
+    cfg = compose_config(["env=mpe_spread3", "experiment=custom_env", "logger=disabled", "logger.progress=none",
+                          "train.max_iterations=2", "train.n_env=2", "train.train_freq=2", "train.eval_freq=2",
+                          "train.eval_num_epi=2"])
+    res = run_training(cfg, tmp_path / "run")  # no make_core: env.entry_point builds the adapter's core
+    assert res.iterations == 2 and res.env_steps == 2 * 2 * 25  # two copies, one 25-step episode each

@@ -202,3 +202,19 @@ def test_the_custom_env_preset_explores_over_a_tenth_of_the_run():
     assert cfg.algo.eps_stable_at == 200  # 100-step episodes in 20,000 steps
     assert compose_config(["experiment=custom_env", "total_timesteps=5000000"]).algo.eps_stable_at == 5000
     assert compose_config().algo.eps_stable_at == 30000  # the paper's schedule stays the default
+
+
+@pytest.mark.parametrize("spec, match", [("no_colon", "must look like"), ("macmarl_envs:no_such_factory", "cannot be loaded"),
+                                         ("no_such_module_xyz:make", "cannot be loaded")])
+def test_a_bad_env_entry_point_is_refused_with_its_name(tmp_path, spec, match):
+    cfg = compose_config(OVER + [f"++env.entry_point={spec}"])
+    with pytest.raises((RunRefused, ValueError), match=match):
+        run_training(cfg, tmp_path / "run")
+    assert not (tmp_path / "run" / "metrics.csv").exists()
+
+
+def test_a_run_resumes_on_another_device_setting(finished_run):
+    # A stopped run may continue on another machine: train.device is not part of what must match.
+    res = run_training(compose_config(OVER + ["resume=true", "train.max_iterations=6", "train.device=auto"]),
+                       finished_run, make_core=make_toy)
+    assert res.iterations == 6

@@ -28,7 +28,7 @@ FORMAT = "macmarl-checkpoint-v1"
 # checkpoint, and CPU settings that do not change results.
 RESUME_MAY_CHANGE = ("total_timesteps", "resume", "overwrite", "run_dir", "experiment", "logger",
                      "train.max_iterations", "train.checkpoint_every", "train.torch_threads",
-                     "train.deterministic")
+                     "train.deterministic", "train.device")  # a run may move to another device
 _ABSENT = object()
 
 

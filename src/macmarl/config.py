@@ -17,7 +17,7 @@ import difflib
 import math
 from dataclasses import dataclass, field, fields, is_dataclass
 from enum import Enum
-from typing import Any, get_type_hints
+from typing import Any, Optional, get_type_hints
 
 from hydra.core.config_store import ConfigStore
 
@@ -51,6 +51,9 @@ class EnvConfig:
     max_len: int = 100  # episode step limit (env_terminate_step)
     gamma: float = 0.98
     kwargs: dict[str, Any] = field(default_factory=dict)  # extra constructor arguments of the env
+    # "module:function" returning a PettingZoo ParallelEnv (called with ``kwargs``) to train on
+    # through the adapter instead of a macmarl_envs name; ``name`` then only labels the run.
+    entry_point: Optional[str] = None
 
 
 @dataclass
@@ -106,7 +109,7 @@ class TrainConfig:
     torch_threads: int = 1
     deterministic: bool = False  # torch.use_deterministic_algorithms; CPU ops here are deterministic anyway, and it costs ~7 s of imports
     max_iterations: int = 0  # 0 = no limit (stop on total_timesteps)
-    precision: str = "fp32"  # fp32 | bf16: bf16 autocast of the learner's forward passes (needs bf16 units)
+    precision: str = "fp32"  # fp32 | bf16: bf16 autocast of the critic passes (needs AVX512-BF16/AMX or a GPU)
     device: str = "cpu"  # cpu | cuda | auto: where the learner and its batch live (collection stays on the CPU)
 
 

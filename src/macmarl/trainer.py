@@ -60,13 +60,38 @@ def plain_config(cfg: DictConfig) -> dict[str, Any]:
 
 
 def default_core_factory(cfg: DictConfig) -> Callable[[int], VecEnvCore]:
+    """Cores of the env ``cfg.env.name``, or of the PettingZoo env that ``cfg.env.entry_point`` builds."""
     import macmarl_envs
 
+    kwargs = OmegaConf.to_container(cfg.env.kwargs)
+    if cfg.env.get("entry_point"):
+        from functools import partial
+
+        from macmarl_envs.adapter import ParallelEnvCore
+
+        factory = partial(load_entry_point(cfg.env.entry_point), **kwargs)
+        return lambda num_envs: ParallelEnvCore(factory, num_envs, max_cycles=int(cfg.env.max_len))
+
     def make(num_envs: int) -> VecEnvCore:
-        return macmarl_envs.make_vec(cfg.env.name, num_envs=num_envs, max_cycles=cfg.env.max_len,
-                                     **OmegaConf.to_container(cfg.env.kwargs))
+        return macmarl_envs.make_vec(cfg.env.name, num_envs=num_envs, max_cycles=cfg.env.max_len, **kwargs)
 
     return make
+
+
+def load_entry_point(spec: str) -> Callable[..., Any]:
+    """The callable named by ``"package.module:function"``; a clear error for a bad name."""
+    import importlib
+
+    module_name, sep, attr = spec.partition(":")
+    if not sep or not module_name or not attr:
+        raise ValueError(f"env.entry_point={spec!r} must look like 'package.module:function'")
+    try:
+        target = getattr(importlib.import_module(module_name), attr)
+    except (ImportError, AttributeError) as exc:
+        raise ValueError(f"env.entry_point={spec!r} cannot be loaded: {exc}") from exc
+    if not callable(target):
+        raise ValueError(f"env.entry_point={spec!r} is not callable")
+    return target
 
 
 def _checkpoint_meta(cfg: DictConfig, core: VecEnvCore) -> dict[str, Any]:
