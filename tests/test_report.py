@@ -416,3 +416,18 @@ def test_cli_bad_input_exits_2_with_message(tmp_path: Path, capsys: pytest.Captu
     write_run(tmp_path / "sweep", "acac", "bp6", 0, [1.0])
     assert report.main([str(tmp_path / "sweep"), "--last-frac", "2"]) == 2
     assert "last_frac must lie in (0, 1]" in capsys.readouterr().err
+
+
+def test_table_says_when_our_runs_stop_short_of_the_papers_budget(tmp_path: Path) -> None:
+    sweep = tmp_path / "sweep"
+    # the paper logged bp6 acac to 501,042 steps (tests/data/paper_final_returns.csv)
+    write_run(sweep, "acac", "bp6", 0, [1.0, 2.0], timesteps=[250_000.0, 500_000.0])
+    write_run(sweep, "acac", "bp6", 1, [1.0, 2.0], timesteps=[100_000.0, 200_000.0])
+    result = report.build_report(sweep, out_dir=tmp_path / "out", paper_final=PAPER_FINAL)
+    row = result.rows[0]
+    assert row["steps_reached"] == 200_000.0  # the shortest seed speaks for the cell
+    assert "200K / 501K (shorter)" in result.text()
+    write_run(sweep, "acac", "bp6", 2, [1.0], timesteps=[499_000.0])
+    (sweep / "acac" / "bp6" / "seed1" / "metrics.csv").unlink()
+    full = report.build_report(sweep, out_dir=tmp_path / "out2", paper_final=PAPER_FINAL)
+    assert "499K / 501K |" in full.markdown() and "(shorter)" not in full.markdown()

@@ -5,8 +5,9 @@ with rows ``row0[e] .. row0[e + 1] - 1`` for episode ``e`` (its ``T_e + 1`` stat
 ``actions [S, N]`` / ``reward [S]`` with rows ``step0[e] .. step0[e + 1] - 1`` (its ``T_e``
 micro-steps). :func:`layout` sizes the batch, :func:`fill` writes it; the semantics are
 those of the module docstring of :mod:`macmarl.buffer`. A discounted sum is accumulated
-left to right with ``gamma ** d`` from ``pow``, as ``numpy.bincount`` over ``gamma ** d``
-weights would, so the values are the numpy formulation's bit for bit.
+left to right with ``gamma ** d`` from ``pow``, in a fixed order, so a batch is the same bit for
+bit whatever the number of episodes (tests/test_batch_kernels.py checks it against a plain-Python
+statement of the squeeze).
 """
 
 from __future__ import annotations

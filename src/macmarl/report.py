@@ -169,7 +169,12 @@ def build_report(
     finals = final_returns(runs, last_frac, include_unfinished=include_unfinished)
     summaries = aggregate(finals, n_boot=n_boot, seed=bootstrap_seed)
     not_used = Counter(run.key for run in runs if run.stands_for_seed and not run.usable(include_unfinished))
-    rows = table_rows(summaries, not_used=not_used, paper_finals=finals_reference)
+    reached: dict[tuple[str, str], float] = {}
+    for run in runs:
+        if run.stands_for_seed and run.usable(include_unfinished):
+            last = float(run.timesteps[-1])
+            reached[run.key] = min(reached.get(run.key, last), last)
+    rows = table_rows(summaries, not_used=not_used, paper_finals=finals_reference, steps_reached=reached)
     partial = [] if include_unfinished else compare_unfinished(runs, curves_reference, last_frac)
     report = Report(sweep_dir, runs, rows, finals_reference is not None, include_unfinished, last_frac, n_boot,
                     partial, curves_reference is not None)

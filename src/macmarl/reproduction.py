@@ -107,6 +107,12 @@ EXPERIMENTS = {
             ((OVC11 + OVC11_RAND, PADDED),),
         ),
         Experiment(
+            "escape",
+            "Beyond the paper: acac_advnorm_ent (standardised advantages + entropy 0.01) on BoxPushing, 10 seeds",
+            ((BP, ("acac_advnorm_ent",)),),
+            seeds=tuple(range(10)),
+        ),
+        Experiment(
             "overcooked_large",
             "Overcooked-Large with the released code's start (quirk Q1: ingredients start flagged chopped)",
             ((OVC11, PADDED),),

@@ -8,6 +8,8 @@ micro-action runs are one env name in the paper with the algorithm suffixed (``b
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping
@@ -37,6 +39,7 @@ class PaperFinal:
     mean: float
     se: float
     seeds: int
+    steps: float = math.nan  # the timesteps the paper's curves were logged to (``steps_logged``), if given
 
 
 def load_paper_finals(path: str | Path) -> dict[tuple[str, str], PaperFinal]:
@@ -45,20 +48,23 @@ def load_paper_finals(path: str | Path) -> dict[tuple[str, str], PaperFinal]:
         path,
         required_text=("env", "algorithm"),
         required_numeric=("seeds", "final_return_mean", "final_return_se"),
+        optional_numeric=("steps_logged",),
     )
     if not len(table):
         raise ValueError(f"{path}: the paper's final-returns CSV has no rows")
     finals: dict[tuple[str, str], PaperFinal] = {}
-    for env, algo, seeds, mean, se in zip(
+    steps = table.numeric.get("steps_logged", np.full(len(table), np.nan))
+    for env, algo, seeds, mean, se, logged in zip(
         table.text["env"],
         table.text["algorithm"],
         table.numeric["seeds"],
         table.numeric["final_return_mean"],
         table.numeric["final_return_se"],
+        steps,
     ):
         if (env, algo) in finals:
             raise ValueError(f"{path}: more than one row for env={env} algorithm={algo}")
-        finals[(env, algo)] = PaperFinal(float(mean), float(se), int(seeds))
+        finals[(env, algo)] = PaperFinal(float(mean), float(se), int(seeds), float(logged))
     return finals
 
 

@@ -28,12 +28,16 @@ CSV_COLUMNS = (
     "solved_threshold",
     "solved_rule",
     "seed_finals",
+    "steps_reached",
     "paper_env",
     "paper_algorithm",
     "paper_mean",
     "paper_se",
     "paper_seeds",
+    "paper_steps",
 )
+
+SHORTER_THAN_PAPER = 0.95  # a cell whose runs stop below this fraction of the paper's logged steps is marked
 
 
 def table_rows(
@@ -41,8 +45,10 @@ def table_rows(
     *,
     not_used: Mapping[tuple[str, str], int] | None = None,
     paper_finals: Mapping[tuple[str, str], PaperFinal] | None = None,
+    steps_reached: Mapping[tuple[str, str], float] | None = None,
 ) -> list[dict[str, object]]:
-    """One dict per summary with every :data:`CSV_COLUMNS` field (NaN / "" where unknown)."""
+    """One dict per summary with every :data:`CSV_COLUMNS` field (NaN / "" where unknown);
+    ``steps_reached`` is the fewest timesteps any seed of the cell reached."""
     rows = []
     for cell in summaries:
         paper_env, paper_algo = paper_key(cell.env, cell.algo)
@@ -62,11 +68,13 @@ def table_rows(
                 "solved_threshold": cell.solved_threshold,
                 "solved_rule": cell.solved_rule,
                 "seed_finals": ";".join(f"{s}:{v:.6g}" for s, v in zip(cell.seeds, cell.finals)),
+                "steps_reached": float((steps_reached or {}).get((cell.env, cell.algo), math.nan)),
                 "paper_env": paper_env if reference else "",
                 "paper_algorithm": paper_algo if reference else "",
                 "paper_mean": reference.mean if reference else math.nan,
                 "paper_se": reference.se if reference else math.nan,
                 "paper_seeds": reference.seeds if reference else "",
+                "paper_steps": reference.steps if reference else math.nan,
             }
         )
     return rows
@@ -78,10 +86,25 @@ def _number(value: object, digits: int = 2) -> str:
     return str(value)
 
 
+def _steps(value: object) -> str:
+    if not isinstance(value, float) or math.isnan(value):
+        return "-"
+    return f"{value / 1e6:.2f}M" if value >= 1e6 else f"{value / 1e3:.0f}K"
+
+
+def steps_column(row: Mapping[str, object]) -> str:
+    """``ours / paper`` timesteps, marked when our runs stop short of the paper's budget."""
+    ours, paper = row["steps_reached"], row["paper_steps"]
+    text = f"{_steps(ours)} / {_steps(paper)}"
+    if isinstance(ours, float) and isinstance(paper, float) and ours < SHORTER_THAN_PAPER * paper:
+        text += " (shorter)"
+    return text
+
+
 def _display(rows: Sequence[Mapping[str, object]], with_paper: bool) -> tuple[list[str], list[list[str]]]:
     header = ["env", "algorithm", "seeds", "not used", "final mean", "SE", "IQM", "IQM 95% CI", "solved"]
     if with_paper:
-        header.append("paper mean ± SE")
+        header += ["paper mean ± SE", "steps, ours / paper"]
     body = []
     for row in rows:
         ci = "-" if row["seeds"] == 0 else f"[{_number(row['iqm_ci_low'])}, {_number(row['iqm_ci_high'])}]"
@@ -100,6 +123,7 @@ def _display(rows: Sequence[Mapping[str, object]], with_paper: bool) -> tuple[li
             paper_mean = row["paper_mean"]
             has_paper = isinstance(paper_mean, float) and not math.isnan(paper_mean)
             line.append(f"{_number(paper_mean)} ± {_number(row['paper_se'])}" if has_paper else "-")
+            line.append(steps_column(row))
         body.append(line)
     return header, body
 
