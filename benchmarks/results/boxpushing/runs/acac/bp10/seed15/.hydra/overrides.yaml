@@ -1,0 +1,8 @@
+- env=bp10
+- algo=acac
+- seed=15
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/boxpushing/runs/acac/bp10/seed15
+- overwrite=true

@@ -1,0 +1,8 @@
+- env=bp8
+- algo=acac
+- seed=6
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/boxpushing/runs/acac/bp8/seed6
+- overwrite=true

@@ -1,0 +1,8 @@
+- env=bp8
+- algo=acac
+- seed=9
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/boxpushing/runs/acac/bp8/seed9
+- overwrite=true

@@ -1,0 +1,8 @@
+- env=bp10
+- algo=acac_advnorm_ent
+- seed=0
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/escape/runs/acac_advnorm_ent/bp10/seed0
+- overwrite=true

@@ -1,0 +1,8 @@
+- env=bp8
+- algo=acac_advnorm_ent
+- seed=1
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/escape/runs/acac_advnorm_ent/bp8/seed1
+- overwrite=true
