@@ -80,9 +80,11 @@ def test_faithful_collection_counts_every_completed_episode_and_keeps_the_last_n
     core.reset(seed=0)
     runner = Runner(core, _actor(core), np.random.default_rng(1), 0.9, mode="faithful")
     got = runner.collect(3, eps=1.0)
-    assert got.completed >= 3 and len(got.episodes) == 3
-    assert got.counted_steps >= sum(ep.length for ep in got.episodes)
-    assert got.executed_steps % 6 == 0 and got.executed_steps >= got.counted_steps
+    # Seeded: all six copies run to step 10 (one of them finishes a 5-step episode on the way, whose
+    # successor is cut by the collection's end), so six episodes complete and 55 steps count;
+    # the three kept are the last completed, all truncated at 10.
+    assert (got.completed, got.counted_steps, got.executed_steps) == (6, 55, 60)
+    assert [ep.length for ep in got.episodes] == [10, 10, 10] and len(got.episodes) == 3
 
 
 def test_continuous_collection_loses_no_steps():
