@@ -1,0 +1,9 @@
+- env=ovcA7
+- algo=acac
+- seed=0
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/overcooked7_bf16/runs/acac/ovcA7/seed0
+- overwrite=true
+- train.precision=bf16
