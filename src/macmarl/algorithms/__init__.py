@@ -6,7 +6,8 @@ name in the config):
 * :data:`CRITICS`: ``name -> builder(cfg, n_agents, obs_dim, max_len) -> critic module``
   (interface of :mod:`macmarl.networks.critic`);
 * :data:`RETURN_TARGETS`: ``name -> fn(batch, values, cfg, gamma) -> (advantages, targets)``;
-* :data:`LOSSES`: ``name -> fn(logp, logp_old, adv, valid, cfg) -> (loss, diagnostics)``.
+* :data:`LOSSES`: ``name -> fn(logp, logp_old, adv, valid, cfg) -> (loss, diagnostics)``, filled
+  together with the learner that uses them by ``factory.register_learner``.
 """
 
 from macmarl.algorithms import baselines  # noqa: F401  (registers the baselines' critics, targets, losses)

@@ -8,7 +8,8 @@
 * actor losses ``vanilla`` (the baselines' policy gradient) and ``ppo_adv_norm`` (PPO with
   advantages standardised over the batch, as standard MAPPO does).
 
-Importing this module registers them; ``macmarl.algorithms`` does so.
+Importing this module registers the critics and return targets; the losses are registered
+with their learner by :func:`macmarl.algorithms.factory.register_learner`.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from typing import Any
 
 import torch
 
-from macmarl.algorithms.components import CRITICS, LOSSES, RETURN_TARGETS, ppo_loss
+from macmarl.algorithms.components import CRITICS, RETURN_TARGETS, ppo_loss
 from macmarl.buffer import Batch
 from macmarl.gae import own_nstep_return, segment_nstep_return
 from macmarl.networks.padded_critic import PaddedJointCritic
@@ -87,4 +88,3 @@ def ppo_adv_norm_loss(logp: torch.Tensor, logp_old: torch.Tensor, adv: torch.Ten
 
 CRITICS.update(padded_joint=build_padded_joint, padded_per_agent=build_padded_per_agent)
 RETURN_TARGETS.update(nstep=nstep_target, nstep_own=own_nstep_target)
-LOSSES.update(vanilla=vanilla_loss, ppo_adv_norm=ppo_adv_norm_loss)

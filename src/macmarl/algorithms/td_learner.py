@@ -1,7 +1,7 @@
 """The baselines' update (spec 5, 6): ACAC-Vanilla, Mac-NIACC, Mac-IAICC on the ACAC learner's parts.
 
 One :meth:`MacroTDLearner.update` is one iteration on the full batch, with no PPO, GAE or
-PopArt and exactly one epoch (the reference hard-codes it, ``n_epochs`` is ignored):
+PopArt and exactly one epoch (the reference hard-codes it; a set ``n_epochs`` is refused):
 
 1. n-step macro return targets ``G`` bootstrapped from the target critic (``return_target``:
    ``nstep`` over joint segments, ``nstep_own`` over each agent's own macro-actions);
