@@ -58,6 +58,19 @@ def test_grid_is_seed_major_and_filters():
     assert runs == [("bp6", "acac", 0), ("bp6", "mac_niacc", 0), ("bp6", "acac", 1), ("bp6", "mac_niacc", 1)]
 
 
+def test_a_campaign_runs_block_by_block_with_its_own_overrides():
+    exp = reproduction.EXPERIMENTS["overcooked_claim"]
+    runs = exp.runs(exp.seeds, None, None)
+    # Item 1 (both 7x7 Rand maps, three algorithms, three seeds) before the Large block, the
+    # ovcA7 control last and on seed 0 only.
+    assert runs[:6] == [(env, algo, 0) for env in ("ovcCR7", "ovcAR7") for algo in ("acac", "mac_niacc", "mac_iaicc")]
+    assert runs[18:21] == [("ovcA11_N6", "acac", s) for s in (0, 1, 2)]
+    assert runs[21:] == [("ovcA7", "mac_niacc", 0), ("ovcA7", "mac_iaicc", 0)]
+    assert exp.overrides_for("ovcCR7", "mac_niacc") == ("total_timesteps=10000000", "train.precision=bf16")
+    assert exp.overrides_for("ovcA11_N6", "acac") == ("total_timesteps=10000000",)
+    assert exp.runs((1,), {"ovcA7"}, None) == []
+
+
 def test_large_experiments_name_their_start(results):
     paper, released = (reproduction.EXPERIMENTS[n] for n in ("overcooked_large_unchopped", "overcooked_large"))
     assert {env for envs, _ in paper.grid for env in envs} == {f"ovc{m}{r}11_N6" for m in "ABC" for r in ("", "R")}

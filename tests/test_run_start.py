@@ -218,3 +218,39 @@ def test_a_run_resumes_on_another_device_setting(finished_run):
     res = run_training(compose_config(OVER + ["resume=true", "train.max_iterations=6", "train.device=auto"]),
                        finished_run, make_core=make_toy)
     assert res.iterations == 6
+
+
+def test_resume_without_a_checkpoint_keeps_a_curve(finished_run):
+    # A fresh clone: the curve is committed, the checkpoint is git-ignored.
+    import shutil
+    shutil.rmtree(finished_run / "checkpoints")
+    status = json.loads((finished_run / "status.json").read_text())
+    (finished_run / "status.json").write_text(json.dumps({**status, "status": "interrupted"}))
+    rows = len((finished_run / "metrics.csv").read_text().splitlines()) - 1
+    exc = _refused(finished_run, ["resume=true", "train.max_iterations=8"], match="holds a curve")
+    assert f"({rows} evaluations, last at" in str(exc) and "overwrite=true" in str(exc)
+    # overwrite=true is the explicit way to start it again.
+    run_training(compose_config(OVER + ["resume=true", "overwrite=true"]), finished_run, make_core=make_toy)
+    assert run_state(finished_run) == "finished"
+
+
+def test_resume_without_a_checkpoint_or_a_curve_starts_again(tmp_path):
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    (run_dir / "metrics.csv").write_text("timesteps,eval/return_mean\n")  # killed before its first evaluation
+    run_training(compose_config(OVER + ["resume=true"]), run_dir, make_core=make_toy)
+    assert run_state(run_dir) == "finished"
+
+
+@pytest.mark.slow
+def test_resume_true_on_a_committed_results_directory_changes_nothing(tmp_path):
+    committed = ROOT / "benchmarks/results/overcooked7/runs/acac/ovcA7/seed0"
+    import shutil
+    run_dir = tmp_path / "seed0"
+    shutil.copytree(committed, run_dir)
+    shutil.rmtree(run_dir / "checkpoints", ignore_errors=True)  # as on a fresh clone
+    before = snapshot(run_dir)
+    done = _app(tmp_path, f"run_dir={run_dir}", "env=ovcA7", "seed=0", "resume=true")
+    assert done.returncode == 1
+    assert "holds a curve" in done.stderr and "overwrite=true" in done.stderr
+    assert snapshot(run_dir) == before

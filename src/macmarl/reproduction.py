@@ -47,7 +47,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from macmarl.rundir import CHECKPOINT, read_status, run_state
+from macmarl.rundir import CHECKPOINT, read_status, recorded_curve, run_state
 
 ROOT = Path(__file__).resolve().parents[2]
 RESULTS = ROOT / "benchmarks" / "results"
@@ -73,12 +73,35 @@ class Experiment:
     grid: tuple[tuple[tuple[str, ...], tuple[str, ...]], ...]
     seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
     overrides: tuple[str, ...] = ()
+    # Per-block overrides (same length as ``grid``, after ``overrides``) and per-block seeds.
+    block_overrides: tuple[tuple[str, ...], ...] = ()
+    block_seeds: tuple[tuple[int, ...] | None, ...] = ()
+    # "seed": seed-major over the whole grid (an interrupted sweep has covered every cell with its
+    # first seeds); "block": block by block, seed-major inside each (a campaign's priority order).
+    order: str = "seed"
 
     def runs(self, seeds: tuple[int, ...], envs: set[str] | None, algos: set[str] | None) -> list[tuple[str, str, int]]:
-        # Seed-major order: an interrupted sweep has covered every cell with its first seeds.
-        return [(env, algo, seed) for seed in seeds for env_names, algo_names in self.grid
-                for env in env_names for algo in algo_names
-                if not (envs and env not in envs) and not (algos and algo not in algos)]
+        def keep(env: str, algo: str) -> bool:
+            return not (envs and env not in envs) and not (algos and algo not in algos)
+
+        def block_seeds(b: int) -> tuple[int, ...]:
+            own = self.block_seeds[b] if b < len(self.block_seeds) else None
+            return tuple(s for s in seeds if own is None or s in own)
+
+        blocks = list(enumerate(self.grid))
+        if self.order == "block":
+            return [(env, algo, seed) for b, (env_names, algo_names) in blocks for seed in block_seeds(b)
+                    for env in env_names for algo in algo_names if keep(env, algo)]
+        return [(env, algo, seed) for seed in seeds for b, (env_names, algo_names) in blocks
+                if seed in block_seeds(b) for env in env_names for algo in algo_names if keep(env, algo)]
+
+    def overrides_for(self, env: str, algo: str) -> tuple[str, ...]:
+        """The experiment's overrides, then those of the first block that holds (env, algo)."""
+        for b, (env_names, algo_names) in enumerate(self.grid):
+            if env in env_names and algo in algo_names:
+                extra = self.block_overrides[b] if b < len(self.block_overrides) else ()
+                return (*self.overrides, *extra)
+        return self.overrides
 
 
 EXPERIMENTS = {
@@ -111,6 +134,21 @@ EXPERIMENTS = {
             "Beyond the paper: acac_advnorm_ent (standardised advantages + entropy 0.01) on BoxPushing, 10 seeds",
             ((BP, ("acac_advnorm_ent",)),),
             seeds=tuple(range(10)),
+        ),
+        Experiment(
+            "overcooked_claim",
+            "Issue 22: the paper's Overcooked claim at 10M steps: ACAC vs Mac-NIACC vs Mac-IAICC on ovcCR7/ovcAR7, "
+            "ACAC on ovcA11_N6 (unchopped), the ovcA7 control",
+            ((("ovcCR7", "ovcAR7"), PADDED),
+             (("ovcA11_N6",), ("acac",)),
+             (("ovcA7",), ("mac_niacc", "mac_iaicc"))),
+            seeds=(0, 1, 2),
+            overrides=("total_timesteps=10000000",),
+            # bf16 where the CPU has bf16 units (the benchmark's recommendation, checked when the run
+            # starts); the Large block stays fp32, the precision its committed seed-0 resume point has.
+            block_overrides=(("train.precision=bf16",), (), ("train.precision=bf16",)),
+            block_seeds=(None, None, (0,)),
+            order="block",
         ),
         Experiment(
             "overcooked_large",
@@ -219,11 +257,7 @@ def resume_refusal(checkpoint: Path, command: list[str], where: Path) -> str | N
 
 def lost_curve(run: Path) -> bool:
     """A run with evaluations but no checkpoint: starting it again would replace its curve."""
-    metrics = run / "metrics.csv"
-    if run_state(run) != "fresh" or not metrics.is_file():
-        return False
-    with open(metrics) as fh:
-        return sum(1 for _ in fh) > 1
+    return run_state(run) == "fresh" and recorded_curve(run) is not None
 
 
 # ----------------------------------------------------------------------------- running
@@ -319,7 +353,7 @@ def plan_sweep(exp: Experiment, runs: list[tuple[str, str, int]], extra: list[st
             continue
         if state == "fresh" and point.exists():
             state = "resumable"
-            cmd = train_command(env, algo, seed, path, state, [*exp.overrides, *extra])
+            cmd = train_command(env, algo, seed, path, state, [*exp.overrides_for(env, algo), *extra])
             with tempfile.TemporaryDirectory() as tmp:  # checked before it goes into the run directory
                 unpacked = Path(tmp) / "last.pt"
                 unpack_resume_point(point, unpacked)
@@ -330,7 +364,7 @@ def plan_sweep(exp: Experiment, runs: list[tuple[str, str, int]], extra: list[st
                     unpack_resume_point(point, run / CHECKPOINT)
                     print(f"restored {_rel(run / CHECKPOINT)} from {_rel(point)}")
         else:
-            cmd = train_command(env, algo, seed, path, state, [*exp.overrides, *extra])
+            cmd = train_command(env, algo, seed, path, state, [*exp.overrides_for(env, algo), *extra])
             refusal = resume_refusal(run / CHECKPOINT, cmd, run) if state == "resumable" else None
             if refusal:
                 problems.append(refusal)

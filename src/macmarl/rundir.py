@@ -59,11 +59,25 @@ class StartPlan:
     clear: tuple[str, ...]  # run files to delete once the start is accepted
 
 
+def recorded_curve(run_dir: Path) -> tuple[int, str] | None:
+    """``(evaluations, last timestep)`` of the curve in ``run_dir/metrics.csv``; ``None`` if it has no row."""
+    try:
+        with open(Path(run_dir) / "metrics.csv") as fh:
+            lines = [line for line in fh.read().splitlines()[1:] if line.strip()]
+    except OSError:
+        return None
+    if not lines:
+        return None
+    return len(lines), lines[-1].split(",", 1)[0]
+
+
 def plan_start(run_dir: Path, resume: bool, overwrite: bool) -> StartPlan:
     """Decide what a start with ``resume`` / ``overwrite`` does with ``run_dir``; reads only.
 
-    ``resume=true`` continues from the checkpoint, or starts again a run that has none yet (a
-    job killed before its first checkpoint). Otherwise a directory that holds a run is refused
+    ``resume=true`` continues from the checkpoint, or starts again a run that has none yet and no
+    evaluation either (a job killed before its first checkpoint); a directory whose curve has rows
+    but no checkpoint is refused (a fresh clone holds curves without their git-ignored checkpoints),
+    unless ``overwrite=true`` replaces it. Otherwise a directory that holds a run is refused
     unless ``overwrite=true`` replaces it.
     """
     run_dir = Path(run_dir)
@@ -75,6 +89,14 @@ def plan_start(run_dir: Path, resume: bool, overwrite: bool) -> StartPlan:
     if resume and state == "finished":
         return StartPlan(resume=False, finished=True, clear=())
     if resume:
+        curve = recorded_curve(run_dir)
+        if curve is not None and not overwrite:
+            rows, last = curve
+            raise RunRefused(
+                f"run directory {run_dir} holds a curve ({rows} evaluations, last at {last} timesteps) but no "
+                f"checkpoint ({CHECKPOINT}), so resume=true cannot continue it and starting again would replace "
+                "it: restore its resume point (macmarl-reproduce does so for a committed one), overwrite=true "
+                "replaces the curve, or choose another run_dir or seed")
         if existing:
             log.warning("%s has no checkpoint yet; resume=true starts the run from the beginning", run_dir)
         return StartPlan(resume=False, finished=False, clear=existing)
