@@ -12,14 +12,15 @@ import signal
 import numpy as np
 import pytest
 import torch
+from train_config_helpers import TINY, compose_config
+from train_toy_env import ToyMacroCore
 
 import macmarl_envs
 from macmarl.checkpoint import FORMAT, config_differences
 from macmarl.interrupt import StopOnSignal, TrainingInterrupted
+from macmarl.rundir import RunRefused
 from macmarl.trainer import run_training
 from macmarl_envs.overcooked.core import OvercookedCore
-from train_config_helpers import TINY, compose_config
-from train_toy_env import ToyMacroCore
 
 
 def make_toy(num_envs):
@@ -99,13 +100,18 @@ def test_resume_from_a_mid_episode_checkpoint_of_a_numba_core_matches_uninterrup
 
 def test_resume_before_first_checkpoint_starts_again(tmp_path):
     # A job killed before its first checkpoint (a preempted Slurm job, say) is requeued with
-    # resume=true: it starts from the beginning and ends like an uninterrupted run.
+    # resume=true. Its evaluations are a curve that resume=true cannot continue, so it is refused
+    # (as a committed curve without its git-ignored checkpoint is); overwrite=true starts it again,
+    # and it ends like an uninterrupted run.
     over = TINY + ["train.max_iterations=6", "train.checkpoint_every=100"]
     full = run_training(compose_config(over), tmp_path / "full", make_core=make_toy)
     with pytest.raises(Crash):
         run_training(compose_config(over), tmp_path / "killed", make_core=make_toy, after_iteration=crash_after(3))
     assert not (tmp_path / "killed" / "checkpoints" / "last.pt").exists()
-    resumed = run_training(compose_config(over + ["resume=true"]), tmp_path / "killed", make_core=make_toy)
+    with pytest.raises(RunRefused, match="holds a curve"):
+        run_training(compose_config(over + ["resume=true"]), tmp_path / "killed", make_core=make_toy)
+    resumed = run_training(compose_config(over + ["resume=true", "overwrite=true"]), tmp_path / "killed",
+                           make_core=make_toy)
     assert resumed.iterations == full.iterations == 6
     assert _rows(tmp_path / "full" / "metrics.csv") == _rows(tmp_path / "killed" / "metrics.csv")
 

@@ -14,12 +14,12 @@ versions that add options.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Any, Mapping
 
 import torch
 
+from macmarl.atomic import atomic_write
 from macmarl.rundir import RunRefused
 
 FORMAT = "macmarl-checkpoint-v1"
@@ -37,10 +37,7 @@ class CheckpointError(RunRefused):
 
 
 def save_checkpoint(path: Path, payload: dict[str, Any]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save({"format": FORMAT, **payload}, tmp)
-    os.replace(tmp, path)
+    atomic_write(path, lambda fh: torch.save({"format": FORMAT, **payload}, fh))
 
 
 def read_checkpoint(path: Path) -> dict[str, Any]:

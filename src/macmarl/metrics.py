@@ -4,14 +4,13 @@ optional wandb, and console progress (tqdm bar on a TTY, plain log lines otherwi
 from __future__ import annotations
 
 import csv
-import json
 import logging
-import os
 import sys
 import time
 from pathlib import Path
 from typing import Any, Sequence
 
+from macmarl.atomic import atomic_open, atomic_write_json
 from macmarl.rundir import RunRefused
 
 log = logging.getLogger("macmarl")
@@ -25,9 +24,7 @@ METRIC_COLUMNS = (
 
 
 def write_json_atomic(path: Path, data: dict[str, Any]) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2))
-    os.replace(tmp, path)
+    atomic_write_json(path, data)
 
 
 def write_status(run_dir: Path, status: str, env: str, algo: str, seed: int, timesteps: int, wall_s: float,
@@ -62,12 +59,10 @@ class MetricsCSV:
     def __init__(self, path: Path, history: Sequence[dict[str, str]] = ()):
         self.path = path
         self.rows = len(history)
-        tmp = path.with_name(path.name + ".tmp")
-        with open(tmp, "w", newline="") as f:
+        with atomic_open(path, "w", newline="") as f:
             writer = csv.DictWriter(f, fieldnames=METRIC_COLUMNS, restval="")
             writer.writeheader()
             writer.writerows(history)
-        os.replace(tmp, path)
         self._file = open(path, "a", newline="")
         self._writer = csv.DictWriter(self._file, fieldnames=METRIC_COLUMNS)
 
