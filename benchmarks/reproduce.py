@@ -11,7 +11,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))  # the checkout's code, installed or not
 
-from macmarl.reproduction import main  # noqa: E402
+from macmarl.reproduction import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -10,11 +10,15 @@ placeholder of an absent agent to its networks; ``MaskedIPPO`` sets the placehol
 AgileRL's MADDPG uses (-1), and its ``learn`` (which has no placeholder step) gets the absent
 agents' NaN rows filled (placeholder observation, reward 0, not done). AgileRL's on-policy loop
 still stores a row for every agent at every step, so its IPPO batch is not macro-level: the
-view removes busy agents from the env side only::
+view removes busy agents from the env side only. What IPPO trains on, then: about 60% of its
+rows are placeholders of busy agents (measured on bp6 in the check of issue 25), a
+macro-action's summed reward arrives on the step where the agent is ready again and AgileRL
+files it under that step's placeholder row (about 63% of the reward mass), and its GAE and loss
+run over every row. Treat it as a demonstration of the route, not as macro-level IPPO::
 
     python examples/agilerl_ippo.py --env bp6 --steps 4000
 
-Needs ``pip install 'macmarl[agilerl]'`` (AgileRL pins its own PettingZoo and pulls JAX; a
+Needs ``pip install -e '.[agilerl]'`` (AgileRL pins its own PettingZoo and pulls JAX; a
 separate virtual environment keeps it apart from the rest).
 """
 
@@ -22,6 +26,8 @@ from __future__ import annotations
 
 import argparse
 from functools import partial
+
+import torch
 
 
 def _fill_nan(x, value=0.0):
@@ -83,7 +89,11 @@ def main() -> None:
     parser.add_argument("--env", default="bp6")
     parser.add_argument("--steps", type=int, default=4000, help="env steps (micro-steps, all copies)")
     parser.add_argument("--num-envs", type=int, default=2)
+    parser.add_argument("--threads", type=int, default=1,
+                        help="torch threads (default 1, as macmarl-train's train.torch_threads: small networks "
+                             "run slower on more threads of a busy machine)")
     args = parser.parse_args()
+    torch.set_num_threads(args.threads)
 
     from agilerl.training.train_multi_agent_on_policy import train_multi_agent_on_policy
     from agilerl.vector.pz_async_vec_env import AsyncPettingZooVecEnv

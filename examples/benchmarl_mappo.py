@@ -2,7 +2,7 @@
 
     python examples/benchmarl_mappo.py --env bp6 --frames 12000
 
-Needs BenchMARL (``pip install 'macmarl[benchmarl]'`` then ``pip install --no-deps benchmarl==1.5.2``,
+Needs BenchMARL (``pip install -e '.[benchmarl]'`` then ``pip install --no-deps benchmarl==1.5.2``,
 which keeps torchvision out: see the README's "Use with other libraries"). Prints BenchMARL's
 evaluation returns; MAPPO here trains on every micro-step, busy agent-steps included.
 """
@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import argparse
 import tempfile
+
+import torch
 
 from benchmarl.algorithms import MappoConfig
 from benchmarl.experiment import Experiment, ExperimentConfig
@@ -45,7 +47,11 @@ def main() -> None:
     parser.add_argument("--env", default="bp6")
     parser.add_argument("--frames", type=int, default=12000)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--threads", type=int, default=1,
+                        help="torch threads (default 1, as macmarl-train's train.torch_threads: small networks "
+                             "run slower on more threads of a busy machine)")
     args = parser.parse_args()
+    torch.set_num_threads(args.threads)
     exp = experiment(args.env, args.frames, args.seed)
     exp.run()
     print(f"finished: {exp.total_frames} frames, results in {exp.folder_name}")

@@ -7,13 +7,15 @@ only for agents whose macro-action has ended, so RLlib learns from macro-level t
 
     python examples/rllib_ppo.py --env bp6 --iterations 5
 
-Needs ``pip install 'macmarl[rllib]'`` (Ray's RLlib pins its own gymnasium; a separate
+Needs ``pip install -e '.[rllib]'`` (Ray's RLlib pins its own gymnasium; a separate
 virtual environment keeps it apart from the rest). One shared policy for all agents.
 """
 
 from __future__ import annotations
 
 import argparse
+
+import torch
 
 
 def env_creator(config: dict):
@@ -30,7 +32,11 @@ def main() -> None:
     parser.add_argument("--env", default="bp6")
     parser.add_argument("--iterations", type=int, default=5)
     parser.add_argument("--batch", type=int, default=1000, help="env steps per iteration")
+    parser.add_argument("--threads", type=int, default=1,
+                        help="torch threads (default 1, as macmarl-train's train.torch_threads: small networks "
+                             "run slower on more threads of a busy machine)")
     args = parser.parse_args()
+    torch.set_num_threads(args.threads)
 
     import ray
     from ray.rllib.algorithms.ppo import PPOConfig

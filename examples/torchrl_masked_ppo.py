@@ -11,7 +11,7 @@ micro-level GAE already sums the rewards of the busy steps into the decision's a
 
 On bp6 with 30K frames (seeds 0 and 1, one core of a Sapphire Rapids Xeon, ~2 min each) the
 mean return of the last 5 batches was 17.7 / 19.0 unmasked and 21.4 / 22.1 masked. Needs
-``pip install 'macmarl[torchrl]'``. Prints one line per batch: frames, mean episode
+``pip install -e '.[torchrl]'``. Prints one line per batch: frames, mean episode
 return of the batch's finished episodes, and the share of agent-steps that are ready.
 """
 
@@ -111,7 +111,11 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=60000)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--mask", action="store_true", help="drop busy agent-steps from the actor loss")
+    parser.add_argument("--threads", type=int, default=1,
+                        help="torch threads (default 1, as macmarl-train's train.torch_threads: small networks "
+                             "run slower on more threads of a busy machine)")
     args = parser.parse_args()
+    torch.set_num_threads(args.threads)
     warnings.filterwarnings("ignore", message="PettingZoo in TorchRL is tested")
     curve = train(args.env, args.frames, args.mask, args.seed)
     tail = [r for _, r in curve[-5:] if r == r]

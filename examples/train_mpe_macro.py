@@ -2,14 +2,17 @@
 
 MPE2 is not written here: ``MacroActionWrapper`` gives it macro-actions (options) and the
 macmarl contract, ``ParallelEnvCore`` makes it a batched core, and the usual training loop
-runs on it. Needs ``pip install 'macmarl[mpe]'``::
+runs on it. Needs ``pip install -e '.[mpe]'``::
 
-    python examples/train_mpe_macro.py --timesteps 30000 --run-dir runs/mpe_spread3/acac/seed0
+    python examples/train_mpe_macro.py --timesteps 30000      # writes runs/acac/mpe_spread3/seed0
 
 It prints the return of uniformly random (masked) macro-actions first, as the bar to beat,
-then trains (metrics in ``<run-dir>/metrics.csv``). With the defaults (30K steps, seed 0) ACAC's
-evaluation return went from -17.8 after 4.8K steps to -16.9 ... -17.9 over the last four
-evaluations (10 episodes each); random macro-actions give -21.7.
+then trains as ``macmarl-train`` does (:func:`macmarl.train.train`: progress, ``train.log``, the
+run directory ``runs/<algo>/<env>/seed<k>`` unless ``--run-dir`` names another). What it shows:
+the route trains, and beats random macro-actions early; it is not a long learning curve. With
+the defaults (30K steps, seed 0) ACAC's evaluation return was -17.8 at the first evaluation
+(4.8K steps) and -16.9 ... -17.9 over the last four (10 episodes each): flat after the first
+evaluation; random macro-actions give -21.7.
 """
 
 from __future__ import annotations
@@ -57,15 +60,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--timesteps", type=int, default=30000)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--run-dir", default="runs/mpe_spread3/acac/seed0")
+    parser.add_argument("--run-dir", help="default: runs/<algo>/<env>/seed<k>, as macmarl-train")
     parser.add_argument("overrides", nargs="*", help="more config overrides, e.g. algo=mac_niacc")
     args = parser.parse_args()
-    from macmarl.trainer import run_training
+    from macmarl.train import train
 
     print(f"random macro-actions: mean return {random_macro_return():.2f}")
     cfg = spread_config(args.timesteps, args.seed, tuple(args.overrides))
-    result = run_training(cfg, args.run_dir, make_core=make_core)
-    print(result)
+    train(cfg, args.run_dir or f"runs/{cfg.algo.name}/{cfg.env.name}/seed{cfg.seed}", make_core=make_core)
 
 
 if __name__ == "__main__":

@@ -239,5 +239,5 @@ def test_each_loss_is_registered_once_with_its_learner():
         "ppo": ActorCriticLearner, "ppo_adv_norm": ActorCriticLearner, "vanilla": MacroTDLearner}
     assert LOSSES["ppo"] is ppo_loss and LOSSES["ppo_adv_norm"] is ppo_adv_norm_loss
     assert LOSSES["vanilla"] is vanilla_loss
-    assert LEARNERS["ppo"].reads == {"n_epochs", "clip_ratio", "ent_coef"}
+    assert LEARNERS["ppo"].reads == {"n_epochs", "clip_ratio", "ent_coef", "entropy_of"}
     assert LEARNERS["vanilla"].reads == {"advantage_at", "faithful_bootstrap_time"}

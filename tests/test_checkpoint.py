@@ -1,5 +1,5 @@
 """Checkpoints and resume: a crashed-and-resumed run ends with the same metrics.csv as an
-uninterrupted one (a toy core, and bp6 / ovcA7 whose pickled numba cores are checkpointed in
+uninterrupted one (a toy core, and bp6 / ovcA7 whose numba cores are checkpointed as arrays in
 the middle of episodes); so does one stopped by Ctrl-C/SIGTERM; a second Ctrl-C leaves the run
 ``interrupted``; a config may resume a checkpoint that predates a new option set to its default."""
 
@@ -16,7 +16,7 @@ from train_config_helpers import TINY, compose_config
 from train_toy_env import ToyMacroCore
 
 import macmarl_envs
-from macmarl.checkpoint import FORMAT, config_differences
+from macmarl.checkpoint import FORMAT, config_differences, read_checkpoint
 from macmarl.interrupt import StopOnSignal, TrainingInterrupted
 from macmarl.rundir import RunRefused
 from macmarl.trainer import run_training
@@ -80,18 +80,19 @@ def staggered_ovcA7(num_envs):
 @pytest.mark.parametrize("env", ["bp6", "ovcA7"])
 def test_resume_from_a_mid_episode_checkpoint_of_a_numba_core_matches_uninterrupted(tmp_path, env):
     # Continuous collection keeps episodes running across iterations, so the checkpoint at
-    # iteration 4 holds env copies (pickled numba cores) in the middle of their episodes.
+    # iteration 4 holds env copies (the numba cores' state arrays) in the middle of their episodes.
     over = TINY + [f"env={env}", "env.max_len=20", "train.max_iterations=8", "train.checkpoint_every=4",
                    "train.collection=continuous"]
     make_core = staggered_ovcA7 if env == "ovcA7" else None  # bp6's episodes end early by themselves
     full = run_training(compose_config(over), tmp_path / "full", make_core=make_core)
     with pytest.raises(Crash):
         run_training(compose_config(over), tmp_path / "killed", make_core=make_core, after_iteration=crash_after(5))
-    ckpt = torch.load(tmp_path / "killed" / "checkpoints" / "last.pt", map_location="cpu", weights_only=False)
+    ckpt = read_checkpoint(tmp_path / "killed" / "checkpoints" / "last.pt")  # weights_only: no object pickled
     assert ckpt["counters"]["iteration"] == 4
-    family = "boxpushing" if env == "bp6" else "overcooked"
-    assert type(ckpt["runner"]["core"]).__module__ in (f"macmarl_envs.{family}.core", __name__)
+    core_arrays = ckpt["runner"]["core"]["arrays"]
+    assert ("_pos" in core_arrays) if env == "bp6" else ("kitchen" in core_arrays)  # the rules' state as arrays
     assert ((ckpt["runner"]["t"] > 0) & (ckpt["runner"]["t"] < 20)).any(), "no env copy was in mid-episode"
+    assert ckpt["runner"]["buffer"] is not None  # continuous collection carries its episodes in flight
     resumed = run_training(compose_config(over + ["resume=true"]), tmp_path / "killed", make_core=make_core)
     assert resumed.iterations == full.iterations == 8
     a, b = _rows(tmp_path / "full" / "metrics.csv"), _rows(tmp_path / "killed" / "metrics.csv")
@@ -126,9 +127,42 @@ def test_a_larger_budget_continues_a_finished_run(tmp_path):
     assert _rows(tmp_path / "r" / "metrics.csv") == _rows(tmp_path / "full" / "metrics.csv")
 
 
+def _rewrite(path, change):
+    data = torch.load(path, map_location="cpu", weights_only=True)
+    change(data)
+    torch.save(data, path)
+
+
+def test_a_resumed_run_beats_best_pt_not_the_checkpoints_best_return(tmp_path):
+    # The checkpoint's best_return predates a better best.pt (as when the best evaluation came after
+    # the last checkpoint, and the resumed run, on another device, does not meet it again).
+    over = TINY + ["train.checkpoint_every=100"]
+    run_training(compose_config(over + ["train.max_iterations=4"]), tmp_path / "r", make_core=make_toy)
+    best, last = tmp_path / "r" / "checkpoints" / "best.pt", tmp_path / "r" / "checkpoints" / "last.pt"
+    _rewrite(best, lambda d: d.update(return_mean=1e9))
+    _rewrite(last, lambda d: d["counters"].update(best_return=float("-inf")))
+    kept = best.read_bytes()
+    run_training(compose_config(over + ["train.max_iterations=8", "resume=true"]), tmp_path / "r", make_core=make_toy)
+    assert best.read_bytes() == kept
+
+
+def test_without_best_pt_a_resumed_run_must_beat_its_recorded_curve(tmp_path):
+    over = TINY + ["train.checkpoint_every=100"]
+    run_training(compose_config(over + ["train.max_iterations=4"]), tmp_path / "r", make_core=make_toy)
+    best, last = tmp_path / "r" / "checkpoints" / "best.pt", tmp_path / "r" / "checkpoints" / "last.pt"
+    best.unlink()
+    _rewrite(last, lambda d: d["counters"].update(best_return=float("-inf")))
+    run_training(compose_config(over + ["train.max_iterations=8", "resume=true"]), tmp_path / "r", make_core=make_toy)
+    returns = [float(row["eval/return_mean"]) for row in _rows(tmp_path / "r" / "metrics.csv")]
+    assert len(returns) == 4
+    assert best.is_file() == (max(returns[2:]) > max(returns[:2]))
+    if best.is_file():
+        assert torch.load(best, weights_only=True)["return_mean"] == max(returns)
+
+
 def _checkpoint_without(path, key):
     """Rewrite the checkpoint at ``path`` as a version without the option ``key`` would have written it."""
-    data = torch.load(path, map_location="cpu", weights_only=False)
+    data = torch.load(path, map_location="cpu", weights_only=True)
     group, name = key.split(".")
     del data["config"][group][name]
     torch.save(data, path)
@@ -154,7 +188,7 @@ def test_checkpoints_of_the_previous_layout_resume(tmp_path):
     over = TINY + ["train.max_iterations=2"]
     run_training(compose_config(over), tmp_path / "r", make_core=make_toy)
     path = tmp_path / "r" / "checkpoints" / "last.pt"
-    data = torch.load(path, map_location="cpu", weights_only=False)
+    data = torch.load(path, map_location="cpu", weights_only=True)
     config = data.pop("config")
     assert data["meta"]["algo_config"] == config["algo"] and data["meta"]["env_config"] == config["env"]
     torch.save(data, path)
@@ -182,7 +216,7 @@ def test_config_differences_name_each_key_and_allow_what_may_change():
 
 def test_checkpoints_keep_their_format_tag(tmp_path):
     run_training(compose_config(TINY + ["train.max_iterations=2"]), tmp_path / "r", make_core=make_toy)
-    data = torch.load(tmp_path / "r" / "checkpoints" / "last.pt", map_location="cpu", weights_only=False)
+    data = torch.load(tmp_path / "r" / "checkpoints" / "last.pt", map_location="cpu", weights_only=True)
     assert data["format"] == FORMAT and data["config"]["algo"]["actor_rnn"] == 8
 
 

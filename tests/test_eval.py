@@ -71,7 +71,7 @@ def test_best_checkpoint_holds_the_actor_of_the_best_evaluation(run_dir: Path):
     assert data["timesteps"] == int(best_row["timesteps"])
     assert data["episodes"] == int(best_row["eval/episodes"])
     assert data["env"] == "bp6" and data["config"]["env"]["name"] == "bp6" and data["meta"]["algo"] == "acac"
-    assert set(data["actor"]) == set(torch.load(run_dir / "checkpoints" / "last.pt", weights_only=False)
+    assert set(data["actor"]) == set(torch.load(run_dir / "checkpoints" / "last.pt", weights_only=True)
                                      ["learner"]["actor"])
 
 

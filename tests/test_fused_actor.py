@@ -165,3 +165,45 @@ def test_runner_trajectories_equal_the_torch_path(env):
     fused.step = compare
     runner.collect(8, eps=0.3)
     assert sum(checked) > 300  # ready agents whose action was compared
+
+
+@pytest.mark.parametrize("eps", [0.0, 0.3, 1.0])
+def test_a_ready_agent_without_available_actions_draws_uniformly(eps):
+    """The no-available-action branch: its probabilities are uniform and sum to 1 at every eps
+    (the torch mixture would give ``1 - eps`` in all), so the draw stays defined; other rows are unaffected."""
+    rng = np.random.default_rng(3)
+    N, B, A, D, H = 2, 64, 5, 4, 6
+    actor = _perturbed_actor(N, D, A, (8, 8), H, 30, 4)
+    obs = rng.standard_normal((B, N, D)).astype(np.float32)
+    time, ready = rng.integers(1, 30, B), np.ones((B, N), bool)
+    mask = (rng.random((B, N, A)) < 0.6).astype(np.int8)
+    mask[:, :, 0] = 1
+    mask[:, 0] = 0  # agent 0 has nothing available in every copy
+    u = rng.random((N, B))
+    h = np.zeros((N, B, H), np.float32)
+    fused = FusedActorStep(actor)
+    actions = fused.step(obs, time, ready, mask, h, u, eps)
+    empty = fused.probs[0]
+    np.testing.assert_allclose(empty.sum(-1), 1.0, rtol=1e-6)
+    np.testing.assert_array_equal(empty, np.full((B, A), np.float32(1.0) / A))
+    assert np.all((actions[:, 0] >= 0) & (actions[:, 0] < A)) and len(set(actions[:, 0].tolist())) == A
+    np.testing.assert_allclose(fused.probs[1].sum(-1), 1.0, rtol=1e-6)
+    probs, _, actions_ref = _torch_reference(actor, obs, time, ready, mask, np.zeros((N, B, H), np.float32), u, eps)
+    np.testing.assert_allclose(fused.probs[1], probs[1], atol=1e-6, rtol=0)
+    np.testing.assert_array_equal(actions[:, 1], actions_ref[:, 1])
+
+
+def test_the_draw_comparison_script_compares_every_ready_draw(capsys):
+    """``benchmarks/fused_actor.py`` (behind the docs' count of differing draws) on a short bp6 collection."""
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "fused_actor.py"
+    spec = importlib.util.spec_from_file_location("fused_actor_bench", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main(["--env", "bp6", "--draws", "300", "--perturb", "0.1", "--json"]) == 0
+    (row,) = json.loads(capsys.readouterr().out)
+    assert row["env"] == "bp6" and row["draws"] >= 300 and row["differed"] == 0
+    assert 0 < row["max_prob_gap"] < 1e-6

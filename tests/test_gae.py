@@ -139,3 +139,75 @@ def test_bad_arguments_are_named():
         segment_gae(R, R.long(), torch.zeros(1, 3), torch.zeros(1, dtype=torch.bool), R.bool(), 0.9, 0.9, "per-step")
     with pytest.raises(ValueError, match="values must have shape"):
         segment_gae(R, R.long(), torch.zeros(1, 2), torch.zeros(1, dtype=torch.bool), R.bool(), 0.9, 0.9)
+
+
+def _loop_gae(delta, chain):
+    """The sequential reverse loop that ``segment_gae`` replaced: ``A_k = delta_k + chain_k A_{k+1}``."""
+    adv, running = torch.zeros_like(delta), torch.zeros_like(delta[:, 0])
+    for k in range(delta.shape[1] - 1, -1, -1):
+        running = delta[:, k] + chain[:, k] * running
+        adv[:, k] = running
+    return adv
+
+
+def _loop_nstep(R, tau, V, term, valid, gamma, n):
+    """Term-by-term n-step return (the loop ``segment_nstep_return`` replaced), in float64."""
+    G = torch.zeros_like(R)
+    K_e = valid.sum(1)
+    for e in range(R.shape[0]):
+        for k in range(int(K_e[e])):
+            disc, m = 1.0, min(n, int(K_e[e]) - k)
+            for j in range(m):
+                G[e, k] += disc * R[e, k + j]
+                disc *= gamma ** float(tau[e, k + j])
+            if not (term[e] and k + m == K_e[e]):
+                G[e, k] += disc * V[e, k + m]
+    return G
+
+
+def _random_padded_batch(seed, E=7, K=301):
+    gen = torch.Generator().manual_seed(seed)
+    K_e = torch.randint(1, K + 1, (E,), generator=gen)
+    K_e[0] = K
+    valid = torch.arange(K)[None] < K_e[:, None]
+    R = torch.randn(E, K, generator=gen, dtype=torch.float64) * valid
+    tau = torch.randint(1, 6, (E, K), generator=gen) * valid
+    V = torch.randn(E, K + 1, generator=gen, dtype=torch.float64)
+    term = torch.rand(E, generator=gen) < 0.5
+    return R, tau, V, term, valid
+
+
+@pytest.mark.parametrize("mode", ["macro", "micro"])
+@pytest.mark.parametrize("K", [1, 2, 5, 64, 301])
+def test_vectorised_gae_equals_the_sequential_loop(mode, K):
+    R, tau, V, term, valid = _random_padded_batch(K, K=K)
+    gamma, lam = 0.97, 0.9
+    adv, target = segment_gae(R, tau, V, term, valid, gamma, lam, mode)
+    vf = valid.double()
+    g = gamma ** tau.double()
+    cont = torch.ones_like(R)
+    cont[torch.arange(R.shape[0]), valid.sum(1) - 1] = (~term).double()
+    delta = (R + g * cont * V[:, 1:] - V[:, :-1]) * vf
+    chain = (g * lam if mode == "macro" else (gamma * lam) ** tau.double()) * vf
+    want = _loop_gae(delta, chain)
+    torch.testing.assert_close(adv, want, rtol=1e-12, atol=1e-12)
+    torch.testing.assert_close(target, (want + V[:, :-1]) * vf, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 5, 7, 10, 12])
+def test_vectorised_nstep_return_equals_the_term_by_term_sum(n):
+    R, tau, V, term, valid = _random_padded_batch(n, E=5, K=40)
+    got = segment_nstep_return(R, tau, V, term, valid, 0.95, n)
+    torch.testing.assert_close(got, _loop_nstep(R, tau, V, term, valid, 0.95, n), rtol=1e-12, atol=1e-12)
+
+
+def test_returns_make_no_tensor_off_their_inputs_device():
+    """The learner's device bug (a CPU ``zeros`` added to device tensors) shows on ``meta`` tensors."""
+    R, tau, V, term, valid = (t.to("meta") for t in _random_padded_batch(0, E=3, K=9))
+    adv, target = segment_gae(R, tau, V, term, valid, 0.9, 0.95)
+    assert adv.device.type == target.device.type == "meta"
+    assert segment_nstep_return(R, tau, V, term, valid, 0.9, 5).device.type == "meta"
+    from macmarl.gae import own_nstep_return
+
+    own = [t.reshape(1, 3, -1).expand(2, 3, -1) for t in (R, tau, V[:, 1:], valid)]
+    assert own_nstep_return(*own[:3], term[None].expand(2, 3), own[3], 0.9, 3).device.type == "meta"

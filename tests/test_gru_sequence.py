@@ -119,3 +119,83 @@ def test_packing_of_a_mask_lays_sequences_out_in_order():
     padded = Packing.padded(2, 3, 4)
     assert padded.start.tolist() == [[0, 4, 8]] * 2 and padded.length.tolist() == [[4, 4, 4]] * 2
 
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_single_agent_unrolls_and_backpropagates_like_stepping(backend):
+    torch.manual_seed(5)
+    g = StackedGRU(1, 3, 6).double()
+    packing = _ragged([[4, 0, 2]], rows_pad=1)
+    x = torch.randn(1, packing.rows, 3, dtype=torch.float64, requires_grad=True)
+
+    def grads(fn):
+        for p in (*g.parameters(), x):
+            p.grad = None
+        y = fn()
+        (y * torch.linspace(-1, 1, y.numel(), dtype=y.dtype).reshape(y.shape)).sum().backward()
+        return [y.detach(), *(p.grad.clone() for p in (*g.parameters(), x))]
+
+    for a, b in zip(grads(lambda: _unroll(backend, g, x, packing)), grads(lambda: _stepped(g, x, packing))):
+        torch.testing.assert_close(a, b, atol=1e-12, rtol=1e-10)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("n_agents,lengths", [(2, [[0, 0], [0, 0]]), (0, [[]]), (3, [[0], [0], [0]])])
+def test_an_empty_batch_gives_empty_outputs_and_zero_gradients(backend, n_agents, lengths):
+    torch.manual_seed(6)
+    H = 4
+    length = np.zeros((n_agents, len(lengths[0])), np.int64)
+    packing = Packing(length.copy(), length, 0)
+    gi = torch.randn(n_agents, 0, 3 * H, requires_grad=True)
+    b_hh = torch.randn(n_agents, 1, 3 * H, requires_grad=True)
+    w_hh = torch.randn(n_agents, H, 3 * H, requires_grad=True)
+    y = backend.apply(gi, b_hh, w_hh, packing)
+    assert y.shape == (n_agents, 0, H)
+    d_gi, d_b, d_w = torch.autograd.grad(y.sum(), (gi, b_hh, w_hh), allow_unused=False)
+    assert d_gi.shape == gi.shape and d_b.shape == b_hh.shape and d_w.shape == w_hh.shape
+    assert not d_b.any() and not d_w.any()
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_full_blocks_of_the_recurrent_products_at_h64_equal_autograd_in_float64(backend):
+    """H = 64: the forward's products run over 64 rows of ``w_hh`` (eight full blocks of eight)
+    and the backward's over 192 rows of its transpose, the paper's Overcooked width."""
+    torch.manual_seed(7)
+    g = StackedGRU(2, 5, 64).double()
+    with torch.no_grad():  # gates away from saturation, so that every block's products matter
+        g.w_hh.mul_(3.0)
+        g.b_hh.add_(0.3 * torch.randn_like(g.b_hh))
+    packing = _ragged([[6, 1, 3], [2, 0, 7]])
+    x = torch.randn(2, packing.rows, 5, dtype=torch.float64, requires_grad=True)
+    weight = torch.randn(2, packing.rows, 64, dtype=torch.float64)
+
+    def grads(fn):
+        for p in (*g.parameters(), x):
+            p.grad = None
+        y = fn()
+        (y * weight).sum().backward()
+        return [y.detach(), *(p.grad.clone() for p in (*g.parameters(), x))]
+
+    ref = grads(lambda: _stepped(g, x, packing))
+    fast = grads(lambda: _unroll(backend, g, x, packing))
+    assert ref[3].abs().max() > 1e-2  # the w_hh gradient is not negligible
+    for a, b in zip(fast, ref):
+        torch.testing.assert_close(a, b, atol=1e-12, rtol=1e-10)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_an_in_place_weight_change_before_backward_raises(backend):
+    """The CPU backend reads ``w_hh`` through a NumPy view in its backward: a change in place (an
+    optimiser step) between forward and backward must raise, as autograd does, not give wrong gradients."""
+    torch.manual_seed(8)
+    g = StackedGRU(2, 3, 4)
+    packing = _ragged(LENGTHS)
+    x = torch.randn(2, packing.rows, 3)
+    y = _unroll(backend, g, x, packing)
+    with torch.no_grad():
+        g.w_hh.add_(1.0)
+    with pytest.raises(RuntimeError, match="modified by an inplace operation"):
+        y.sum().backward()
+    # unchanged weights: the backward runs
+    _unroll(backend, g, x, packing).sum().backward()
+    assert g.w_hh.grad is not None and g.w_hh.grad.abs().sum() > 0

@@ -1,6 +1,6 @@
 """BenchMARL: the task class over macmarl env names (specs, limits, the ready key, errors).
 
-BenchMARL is optional and pins torchrl < 0.12 (``pip install 'macmarl[benchmarl]'`` then
+BenchMARL is optional and pins torchrl < 0.12 (``pip install -e '.[benchmarl]'`` then
 ``pip install --no-deps benchmarl==1.5.2``); CI does not install it, so these tests skip there.
 """
 

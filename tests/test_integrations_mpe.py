@@ -12,7 +12,7 @@ import pickle
 import numpy as np
 import pytest
 
-pytest.importorskip("mpe2", reason="MPE2 is optional: pip install 'macmarl[mpe]'")
+pytest.importorskip("mpe2", reason="MPE2 is optional: pip install -e '.[mpe]'")
 from pettingzoo.test import api_test, parallel_api_test, seed_test  # noqa: E402
 from pettingzoo.utils.conversions import parallel_to_aec  # noqa: E402
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("torchrl", reason="TorchRL is optional: pip install 'macmarl[torchrl]'")
+pytest.importorskip("torchrl", reason="TorchRL is optional: pip install -e '.[torchrl]'")
 import torch  # noqa: E402
 from torchrl.envs import PettingZooWrapper, TransformedEnv  # noqa: E402
 from torchrl.envs.utils import check_env_specs  # noqa: E402

@@ -9,7 +9,8 @@
   must reach it, and each pickled job must requeue itself with ``resume=true``;
 * ``macmarl-report`` then aggregates each sweep.
 
-The sweeps use the trainer's ``experiment=smoke`` preset (a few seconds per run).
+The sweeps use the trainer's ``experiment=smoke`` preset (a few seconds per run), so the report
+is asked to include smoke runs (it skips them otherwise).
 """
 
 from __future__ import annotations
@@ -77,7 +78,7 @@ def test_local_joblib_multirun_writes_run_dirs_and_report(tmp_path: Path) -> Non
     for seed in (0, 1):
         assert_finished_run(sweep / "acac" / "bp6" / f"seed{seed}", seed)
 
-    result = build_report(sweep, out_dir=tmp_path / "report")
+    result = build_report(sweep, out_dir=tmp_path / "report", include_smoke=True)  # smoke runs are skipped otherwise
     assert [(row["env"], row["algorithm"], row["seeds"]) for row in result.rows] == [("bp6", "acac", 2)]
     assert not result.unfinished
     assert (tmp_path / "report" / "learning_curves.png").stat().st_size > 0
@@ -130,7 +131,7 @@ def test_submitit_local_requeued_job_resumes_from_checkpoint(tmp_path: Path) -> 
     assert "resumed " in logs  # the trainer's message when it loads the checkpoint
     assert "resume: true" in (run_dir / "config.yaml").read_text()
 
-    result = build_report(sweep, out_dir=tmp_path / "report")
+    result = build_report(sweep, out_dir=tmp_path / "report", include_smoke=True)  # smoke runs are skipped otherwise
     assert [(row["env"], row["algorithm"], row["seeds"]) for row in result.rows] == [("bp6", "acac", 1)]
     assert [run.name for run in result.runs] == ["acac/bp6/seed0"]  # .submitit/ is not a run
     iterations = result.runs[0].metrics["iteration"]

@@ -70,7 +70,10 @@ def test_run_directory_outputs(tmp_path):
     assert int(rows[-1]["env_steps"]) >= int(rows[-1]["timesteps"])
     status = json.loads((tmp_path / "run" / "status.json").read_text())
     assert status["status"] == "finished" and status["env"] == "bp6" and status["algo"] == "acac"
-    assert set(status) == {"status", "env", "algo", "seed", "timesteps", "wall_s", "error"}
+    assert set(status) == {"status", "env", "algo", "seed", "timesteps", "wall_s", "error", "code"}
+    from macmarl.provenance import code_version
+
+    assert status["code"] == code_version()  # the code that trained the run (the zoo's provenance reads it)
     assert "clip_ratio" in (tmp_path / "run" / "config.yaml").read_text()
     assert (tmp_path / "run" / "checkpoints" / "last.pt").exists()
 

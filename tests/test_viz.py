@@ -83,3 +83,9 @@ def test_example_plays_the_plans_of_maps_b_and_c(tmp_path: Path):
     with pytest.raises(ValueError, match="no scripted plan for 'ovcAR7'"):
         module.play("ovcAR7", "scripted", 10, 0)
     assert module.DEFAULT_DIR == Path("runs") / "render"
+
+
+def test_the_reward_strip_holds_its_tallest_bar_and_label(scripted_a):
+    strip = timeline(scripted_a).axes[1]
+    low, high = strip.get_ylim()
+    assert high >= 4 * scripted_a.rewards.max() and low <= -4  # the +39.9 delivery bar, with room for its label

@@ -75,6 +75,9 @@ class AlgoConfig:
     c_lr: float = 3e-4
     grad_clip_norm: float = 0.0  # 0 = off
     ent_coef: float = 0.0  # entropy bonus of the PPO actor loss (0 in every reference config; MAPPO 0.01)
+    # Whose entropy ent_coef rewards (and losses/entropy logs): "mixture", the eps-mixed behaviour policy,
+    # or "softmax", the actor's own softmax, which the mixture hides while eps is large (acac_softmax_ent).
+    entropy_of: str = "mixture"
     c_target_update_freq: int = 64  # counted episodes between hard target-critic copies
     eps_start: float = 1.0
     eps_end: float = 0.01
@@ -133,7 +136,9 @@ class ExperimentConfig:
     logger: LoggerConfig = field(default_factory=LoggerConfig)
     experiment: str = "default"
     seed: int = 0
-    total_timesteps: int = 500_000  # counted micro-steps of completed training episodes
+    # Counted micro-steps of completed training episodes. Training stops at the first evaluation at
+    # or past it, so a run ends up to one evaluation interval (train.eval_freq episodes) beyond it.
+    total_timesteps: int = 500_000
     run_dir: str = ""  # empty: Hydra's output directory
     resume: bool = False
     overwrite: bool = False
@@ -159,14 +164,42 @@ def unknown_keys(cfg: Any, schema: type = ExperimentConfig, prefix: str = "") ->
     return unknown
 
 
-def _did_you_mean(name: str) -> str:
+def did_you_mean(name: str) -> str:
     """`` (did you mean algo.clip_ratio?)`` for the closest declared key of the same node, or ``""``."""
     *parents, leaf = name.split(".")
     schema = ExperimentConfig
     for part in parents:
-        schema = get_type_hints(schema)[part]
+        schema = get_type_hints(schema).get(part)
+        if not is_dataclass(schema):
+            return ""
     close = difflib.get_close_matches(leaf, [f.name for f in fields(schema)], n=1)
     return f" (did you mean {'.'.join(parents + close)}?)" if close else ""
+
+
+def setting_type(key: str) -> Any:
+    """The declared type of the dotted setting ``key`` (``Optional[X]`` as ``X``), ``None`` if undeclared."""
+    node: Any = ExperimentConfig
+    for part in key.split("."):
+        if not is_dataclass(node):
+            return None
+        node = get_type_hints(node).get(part)
+    args = [a for a in getattr(node, "__args__", ()) if a is not type(None)]
+    return args[0] if getattr(node, "__origin__", None) is not list and len(args) == 1 else node
+
+
+def expected_value(key: str) -> str | None:
+    """What the setting ``key`` takes, in words (``an integer``, ``one of auto, bar``), ``None`` if unknown."""
+    kind = setting_type(key)
+    if isinstance(kind, type) and issubclass(kind, Enum):
+        return "one of " + ", ".join(member.value for member in kind)
+    if getattr(kind, "__origin__", None) is list:
+        return "a list, like [32,32]"
+    return {bool: "true or false", int: "an integer", float: "a number", str: "a string"}.get(kind)
+
+
+def unknown_setting(key: str) -> str:
+    """The refusal of a setting ``key`` that the schema does not declare, with the closest declared one."""
+    return f"unknown setting {key}{did_you_mean(key)}: the schema has no such key, so the run would ignore it"
 
 
 def validate_config(cfg: Any) -> None:
@@ -181,8 +214,7 @@ def validate_config(cfg: Any) -> None:
     """
     unknown = unknown_keys(cfg)
     if unknown:
-        raise ConfigError("; ".join(f"unknown setting {key}{_did_you_mean(key)}: the schema has no such key, "
-                                    "so the run would ignore it" for key in unknown))
+        raise ConfigError("; ".join(unknown_setting(key) for key in unknown))
     for key, allowed in (("precision", PRECISIONS), ("device", DEVICES)):
         if cfg.train[key] not in allowed:
             raise ConfigError(f"train.{key}={cfg.train[key]!r} must be one of {', '.join(allowed)}")

@@ -20,6 +20,10 @@ min/max and, on BoxPushing, the episodes solved (return at least the near-optima
 terminal) and ``--timeline PATH.png`` (:func:`macmarl.viz.timeline`) show one episode from seed
 ``S``. Nothing is written into the run directory unless asked: ``--out DIR`` writes
 ``eval.json`` there. Bad input gets one line naming the problem and exit status 2.
+
+Checkpoint files are loaded with ``torch.load(weights_only=True)``, which runs no code: a file
+that pickles Python objects (one not written by this macmarl version, or one made to run code)
+is refused unless ``--trust-file`` is given.
 """
 
 from __future__ import annotations
@@ -35,6 +39,7 @@ from typing import Any, Sequence
 import numpy as np
 
 import macmarl_envs
+from macmarl.atomic import atomic_write_json
 from macmarl.playback import evaluate_episodes, play_episode
 from macmarl.policy import PolicyError, RandomPolicy, TeamPolicy, load_policy
 from macmarl.reporting.stats import SOLVED_THRESHOLDS
@@ -118,7 +123,7 @@ def resolve_policy(args: argparse.Namespace) -> tuple[TeamPolicy, str]:
             path = source
         else:
             raise EvalError(f"{source}: no such run directory or checkpoint file")
-        policy = load_policy(path, greedy=args.greedy, seed=seed)
+        policy = load_policy(path, greedy=args.greedy, seed=seed, trust=args.trust_file)
         at = policy.info.get("timesteps")
         detail = f"; its evaluation at {at} timesteps returned {policy.info['return_mean']:.2f}" if at is not None else ""
         desc = f"{policy.info['algo']} checkpoint {path}{detail}"
@@ -242,6 +247,8 @@ def _parser() -> argparse.ArgumentParser:
     add("--fps", type=float, default=4.0, help="frames per second of --gif and --ansi (default 4)")
     add("--timeline", type=Path, metavar="PATH", help="draw the macro-action timeline of one episode (PNG)")
     add("--out", type=Path, metavar="DIR", help="also write eval.json into DIR")
+    add("--trust-file", action="store_true",
+        help="load a checkpoint that pickles Python objects (which can run code); only for files you trust")
     return parser
 
 
@@ -265,7 +272,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         result["shown_episode"] = show_episode(policy, args, max_cycles, kwargs)
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / "eval.json").write_text(json.dumps(result, indent=2) + "\n")
+        atomic_write_json(args.out / "eval.json", result)
         result["written"] = str(args.out / "eval.json")
     return result
 

@@ -38,6 +38,46 @@ def _continuation(valid: torch.Tensor, terminated: torch.Tensor) -> torch.Tensor
     return (~(_is_last(valid) & terminated[:, None])).to(torch.float64)
 
 
+def _shift(x: torch.Tensor, s: int, fill: float) -> torch.Tensor:
+    """``x [E, K]`` moved ``s`` places left along ``K``, the last ``s`` places set to ``fill``."""
+    E, K = x.shape
+    s = min(s, K)
+    if s == 0:
+        return x
+    return torch.cat([x[:, s:], x.new_full((E, s), fill)], dim=1)
+
+
+def _reverse_affine_scan(delta: torch.Tensor, chain: torch.Tensor) -> torch.Tensor:
+    """``A [E, K]`` with ``A_k = delta_k + chain_k * A_{k+1}`` and ``A_K = 0``, by recursive doubling:
+    after the step of width ``s``, ``(a_k, c_k)`` is the composition of the affine maps
+    ``x -> delta_j + chain_j x`` for ``j = k .. k + 2s - 1`` (maps past ``K`` send everything to 0).
+    ``ceil(log2 K)`` steps of four ops on any device instead of ``K`` steps of a Python loop."""
+    a, c = delta, chain
+    s = 1
+    while s < delta.shape[1]:
+        a, c = torch.addcmul(a, c, _shift(a, s, 0.0)), c * _shift(c, s, 0.0)
+        s *= 2
+    return a
+
+
+def _window_maps(R: torch.Tensor, g: torch.Tensor, n: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """``(ahead, scale) [E, K]``: the composition ``x -> ahead_k + scale_k x`` of the ``n`` affine maps
+    ``x -> R_j + g_j x``, ``j = k .. k + n - 1`` (identities past ``K``), from windows of
+    ``1, 2, 4, ...`` maps (recursive doubling) joined along the binary digits of ``n``."""
+    a, c = R, g  # windows of width w = 1, 2, 4, ...
+    ahead, scale = torch.zeros_like(R), torch.ones_like(g)
+    w, offset = 1, 0
+    while True:
+        if n & w:  # append the window of width w starting at k + offset
+            ahead = torch.addcmul(ahead, scale, _shift(a, offset, 0.0))
+            scale = scale * _shift(c, offset, 1.0)
+            offset += w
+        if offset == n:
+            return ahead, scale
+        a, c = torch.addcmul(a, c, _shift(a, w, 0.0)), c * _shift(c, w, 1.0)
+        w *= 2
+
+
 def segment_gae(
     seg_reward: torch.Tensor,
     seg_len: torch.Tensor,
@@ -74,13 +114,9 @@ def segment_gae(
     cont = _continuation(valid, terminated.bool())
     delta = (R + g * cont * V[:, 1:] - V[:, :-1]) * vf
     chain = chain * vf
-    E, K = R.shape
-    adv = torch.zeros_like(R)
-    running = torch.zeros(E, dtype=torch.float64)
-    for k in range(K - 1, -1, -1):
-        # padding after the last real segment has delta 0 and chain 0, so it never leaks in.
-        running = delta[:, k] + chain[:, k] * running
-        adv[:, k] = running
+    # A_k = delta_k + chain_k * A_{k+1}; padding after the last real segment has delta 0 and
+    # chain 0, so it never leaks in.
+    adv = _reverse_affine_scan(delta, chain)
     target = (adv + V[:, :-1]) * vf
     if faithful_last_target:
         target = torch.where(_is_last(valid), adv, target)
@@ -108,25 +144,17 @@ def segment_nstep_return(
     vf = valid.to(torch.float64)
     R = seg_reward.to(torch.float64) * vf
     V = values.to(torch.float64)
-    g = (gamma ** seg_len.to(torch.float64)) * vf
-    cont = _continuation(valid, terminated.bool())
-    E, K = R.shape
-    # Pad by n so that k + j indexes stay in range; padding has R = 0, g = 0.
-    Rp = torch.cat([R, torch.zeros(E, n, dtype=torch.float64)], dim=1)
-    gp = torch.cat([g, torch.zeros(E, n, dtype=torch.float64)], dim=1)
-    cp = torch.cat([cont, torch.ones(E, n, dtype=torch.float64)], dim=1)
-    Vp = torch.cat([V[:, 1:], torch.zeros(E, n, dtype=torch.float64)], dim=1)  # V(l_{k+1}) at k
-    validp = torch.cat([vf, torch.zeros(E, n, dtype=torch.float64)], dim=1)
-    G = torch.zeros(E, K, dtype=torch.float64)
-    disc = torch.ones(E, K, dtype=torch.float64)
-    for j in range(n):
-        idx = slice(j, j + K)
-        G = G + disc * Rp[:, idx]
-        # Bootstrap where segment k+j is the last one used: j = n-1 or k+j is the episode's last.
-        last_real = validp[:, idx] * (1 - validp[:, j + 1: j + 1 + K])
-        stop_here = last_real if j < n - 1 else validp[:, idx]
-        G = G + disc * gp[:, idx] * cp[:, idx] * Vp[:, idx] * stop_here
-        disc = disc * gp[:, idx] * (1 - stop_here)
+    g = gamma ** seg_len.to(torch.float64)
+    # G_k = f_k(f_{k+1}(... f_{k+m-1}(B_k))) with f_j(x) = R_j + g_j x over the m = min(n, K_e - k)
+    # segments left in the episode (padding segments are identities: R 0, g 1) and the bootstrap
+    # B_k = V(l_{k+m}), 0 when that is the end of a terminated episode.
+    K = R.shape[1]
+    ahead, scale = _window_maps(R, torch.where(valid, g, torch.ones_like(g)), n)
+    n_seg = valid.sum(dim=1, keepdim=True)  # K_e
+    reach = torch.arange(K, device=R.device)[None] + n  # k + n
+    boot = V.gather(1, torch.minimum(reach, n_seg))
+    boot = boot * ~(terminated.bool()[:, None] & (reach >= n_seg))
+    G = torch.addcmul(ahead, scale, boot)
     return (G * vf).to(values.dtype)
 
 

@@ -5,12 +5,15 @@ from __future__ import annotations
 
 import csv
 import logging
+import re
 import sys
 import time
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, Sequence
 
 from macmarl.atomic import atomic_open, atomic_write_json
+from macmarl.provenance import code_version
 from macmarl.rundir import RunRefused
 
 log = logging.getLogger("macmarl")
@@ -31,8 +34,14 @@ def write_status(run_dir: Path, status: str, env: str, algo: str, seed: int, tim
                  error: str | None = None) -> None:
     write_json_atomic(run_dir / "status.json", {
         "status": status, "env": env, "algo": algo, "seed": seed, "timesteps": int(timesteps),
-        "wall_s": round(float(wall_s), 3), "error": error,
+        "wall_s": round(float(wall_s), 3), "error": error, "code": _process_code(),
     })
+
+
+@lru_cache(maxsize=1)
+def _process_code() -> str:
+    """The code version of this process (what ``status.json`` records: the code that trained the run)."""
+    return code_version()
 
 
 def read_metrics(path: Path) -> list[dict[str, str]]:
@@ -136,6 +145,13 @@ class Progress:
             self._bar.close()
 
 
+def _reinit(version: str) -> bool | str:
+    """wandb's value for "a new run per init, ending the previous one": a string since 0.19.10, whose
+    boolean form warns of its deprecation on every run."""
+    numbers = tuple(int(part) for part in re.findall(r"\d+", version)[:3])
+    return "finish_previous" if numbers >= (0, 19, 10) else True
+
+
 class WandbLogger:
     """Thin wandb wrapper; ``mode="disabled"`` never imports wandb, and a failing init only warns."""
 
@@ -147,7 +163,7 @@ class WandbLogger:
             import wandb
 
             self.run = wandb.init(project=project, group=group or None, name=name, dir=str(run_dir), mode=mode,
-                                  config=config, reinit=True)
+                                  config=config, reinit=_reinit(wandb.__version__))
         except Exception as exc:  # noqa: BLE001 - logging must never stop training
             log.warning("wandb disabled: %s", exc)
 

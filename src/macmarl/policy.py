@@ -15,7 +15,6 @@ evaluation protocol) or taken greedily (``greedy=True``).
 
 from __future__ import annotations
 
-import pickle
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -23,8 +22,9 @@ import numpy as np
 import torch
 from omegaconf import OmegaConf
 
-from macmarl.checkpoint import FORMAT
-from macmarl.networks.actor import MASKED_LOGIT, StackedActor, mixed_probs
+from macmarl.checkpoint import CheckpointError, load_file
+from macmarl.networks.actor import StackedActor
+from macmarl.networks.fused_actor import FusedActorStep
 
 ACTOR_KIND = "actor"
 
@@ -46,28 +46,16 @@ def actor_checkpoint(actor: StackedActor, meta: Mapping[str, Any], config: Mappi
     }
 
 
-def read_policy_file(path: str | Path) -> dict[str, Any]:
-    """The payload of an actor file or a full checkpoint, checked; raises :class:`PolicyError`."""
-    path = Path(path)
-    if not path.is_file():
-        raise PolicyError(f"{path}: no such checkpoint file")
+def read_policy_file(path: str | Path, *, trust: bool = False) -> dict[str, Any]:
+    """The payload of an actor file or a full checkpoint, checked; raises :class:`PolicyError`.
+
+    The file is loaded with ``weights_only=True`` (:func:`macmarl.checkpoint.load_file`): one that
+    pickles Python objects, which could run code, is refused unless ``trust=True``.
+    """
     try:
-        data = torch.load(path, map_location="cpu", weights_only=True)
-    except pickle.UnpicklingError:
-        data = None  # a full last.pt pickles env cores: only trusted run files get here
-    except Exception as exc:  # noqa: BLE001 - a truncated or foreign file
-        raise PolicyError(f"{path} is corrupt or not a torch checkpoint ({type(exc).__name__})") from None
-    if data is None:
-        try:
-            data = torch.load(path, map_location="cpu", weights_only=False)
-        except Exception as exc:  # noqa: BLE001
-            reason = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-            raise PolicyError(f"{path} is corrupt or not a torch checkpoint ({type(exc).__name__}: {reason})") from None
-    if not isinstance(data, dict) or "format" not in data:
-        raise PolicyError(f"{path} is not a macmarl checkpoint")
-    if data["format"] != FORMAT:
-        raise PolicyError(f"{path} was written by an incompatible macmarl version (format {data['format']!r}; "
-                          f"this version reads {FORMAT!r})")
+        data = load_file(path, trust=trust)
+    except CheckpointError as exc:
+        raise PolicyError(str(exc)) from None
     state = data.get("actor") if data.get("kind") == ACTOR_KIND else data.get("learner", {}).get("actor")
     meta = data.get("meta", {})
     missing = [k for k in ("env", "algo", "algo_config", "env_config", "n_agents", "obs_dim", "n_actions")
@@ -82,8 +70,11 @@ def build_actor(meta: Mapping[str, Any], state: Mapping[str, torch.Tensor] | Non
                 source: str = "checkpoint") -> StackedActor:
     """The actor the trainer builds for ``meta``, with ``state`` loaded (torch's global RNG untouched)."""
     from macmarl.algorithms import build_learner
+    from macmarl.config import AlgoConfig
 
-    algo, env = OmegaConf.create(dict(meta["algo_config"])), meta["env_config"]
+    # over the schema's defaults: a file written before an option existed holds no value for it
+    algo = OmegaConf.merge(OmegaConf.structured(AlgoConfig), dict(meta["algo_config"]))
+    env = meta["env_config"]
     with torch.random.fork_rng(devices=[]):
         learner = build_learner(algo, int(meta["n_agents"]), int(meta["obs_dim"]), int(meta["n_actions"]),
                                 int(env["max_len"]), float(env["gamma"]))
@@ -98,15 +89,19 @@ def build_actor(meta: Mapping[str, Any], state: Mapping[str, torch.Tensor] | Non
     return actor.eval()
 
 
-def _sample(probs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """One draw per row of ``probs [..., A]`` by inverse CDF (the runner's sampling rule)."""
+def _sample_uniform(mask: np.ndarray | None, shape: tuple[int, int, int], u: np.ndarray) -> np.ndarray:
+    """One inverse-CDF draw per row from the uniform over each row's available actions (``u [N, B]``)."""
+    probs = np.ones(shape, np.float32) if mask is None else (mask > 0).astype(np.float32)
     cdf = np.cumsum(probs, axis=-1)
-    u = rng.random(cdf.shape[:-1]) * cdf[..., -1]
-    return np.minimum((cdf < u[..., None]).sum(-1), probs.shape[-1] - 1)
+    return np.minimum((cdf < (u * cdf[..., -1])[..., None]).sum(-1), shape[-1] - 1)
 
 
 class TeamPolicy:
-    """Acts for every agent of one env; subclasses give the logits (see the module docstring)."""
+    """Acts for every agent of one env; subclasses choose the actions (see the module docstring).
+
+    Sampled actions take one uniform draw ``[N, B]`` from :attr:`rng` per call with a ready
+    agent, as the training runner does.
+    """
 
     def __init__(self, env: str, n_agents: int, obs_dim: int, n_actions: int, *, greedy: bool = False,
                  seed: int | None = None):
@@ -126,11 +121,12 @@ class TeamPolicy:
     def _reset_state(self, num_envs: int) -> None:
         pass
 
-    def _logits(self, obs: torch.Tensor, time: torch.Tensor, ready: torch.Tensor) -> torch.Tensor:
-        """``obs [N, B, D]``, ``time [N, B]``, ``ready [N, B]`` -> logits ``[N, B, A]``."""
+    def _choose(self, obs: np.ndarray, time: np.ndarray, ready: np.ndarray, mask: np.ndarray | None,
+                u: np.ndarray) -> np.ndarray:
+        """Actions ``[B, N]`` for ``obs [B, N, D]``, ``time [B]`` (1-based), ``ready [B, N]``, ``mask [B, N, A]``
+        and uniforms ``u [N, B]`` (zeros when greedy); advances the ready agents' state."""
         raise NotImplementedError
 
-    @torch.no_grad()
     def act_batch(self, obs: np.ndarray, ready: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
         """Joint actions ``[B, N]`` (-1 for busy agents) for ``obs [B, N, D]``, ``ready [B, N]``,
         ``mask [B, N, A]`` (available actions; None: all)."""
@@ -140,15 +136,10 @@ class TeamPolicy:
                              f"{self.n_agents} agents: call reset(num_envs) first")
         actions = np.full(ready.shape, -1, np.int64)
         if ready.any():
-            obs_t = torch.as_tensor(np.asarray(obs, np.float32)).transpose(0, 1)
-            time = torch.from_numpy(self._t + 1)[None, :].expand(self.n_agents, -1)
-            logits = self._logits(obs_t, time, torch.from_numpy(ready.T.copy()))
-            mask_t = None if mask is None else torch.from_numpy(np.asarray(mask).transpose(1, 0, 2) > 0)
-            if self.greedy:
-                chosen = (logits if mask_t is None else logits.masked_fill(~mask_t, MASKED_LOGIT)).argmax(-1).numpy()
-            else:
-                chosen = _sample(mixed_probs(logits, 0.0, mask_t).numpy(), self.rng)
-            actions = np.where(ready, chosen.T, -1)
+            u = np.zeros((self.n_agents, self._t.size)) if self.greedy else self.rng.random((self.n_agents, self._t.size))
+            mask = None if mask is None else np.asarray(mask, np.int8)
+            chosen = self._choose(np.asarray(obs, np.float32), self._t + 1, ready, mask, u)
+            actions = np.where(ready, chosen, -1)
         self._t += 1
         return actions
 
@@ -170,32 +161,43 @@ class TeamPolicy:
 
 
 class ActorPolicy(TeamPolicy):
-    """A trained team: the stacked actor of a checkpoint (``info`` holds where it came from)."""
+    """A trained team: the stacked actor of a checkpoint (``info`` holds where it came from).
+
+    It acts through the training runner's kernel (:class:`~macmarl.networks.fused_actor.FusedActorStep`)
+    at eps = 0, so on the same uniforms it takes the runner's actions; ``greedy`` takes the most
+    likely available action of the kernel's probabilities instead.
+    """
 
     def __init__(self, actor: StackedActor, env: str, obs_dim: int, max_steps: int, *, greedy: bool = False,
                  seed: int | None = None, info: Mapping[str, Any] | None = None):
         self.actor = actor
+        self._fused = FusedActorStep(actor)
         self.max_steps = int(max_steps)  # the episode limit it was trained for (its time embedding's range)
         self.info = dict(info or {})
         super().__init__(env, actor.n_agents, obs_dim, actor.n_actions, greedy=greedy, seed=seed)
 
     def _reset_state(self, num_envs: int) -> None:
-        self._h = self.actor.initial_state(num_envs)
+        self._h = np.zeros((self.n_agents, num_envs, self.actor.hidden), np.float32)
 
-    def _logits(self, obs: torch.Tensor, time: torch.Tensor, ready: torch.Tensor) -> torch.Tensor:
-        if int(self._t.max()) >= self.max_steps:
-            raise ValueError(f"{self.env} policy: step {int(self._t.max()) + 1} of an episode, beyond the "
+    def _choose(self, obs: np.ndarray, time: np.ndarray, ready: np.ndarray, mask: np.ndarray | None,
+                u: np.ndarray) -> np.ndarray:
+        if int(time.max()) > self.max_steps:
+            raise ValueError(f"{self.env} policy: step {int(time.max())} of an episode, beyond the "
                              f"{self.max_steps} it was trained for: call reset() at the start of every episode")
-        logits, h_new = self.actor.step(obs, time, self._h)
-        self._h = torch.where(ready[..., None], h_new, self._h)
-        return logits
+        self._fused.refresh()  # the actor's parameters may have been replaced since the last call
+        sampled = self._fused.step(obs, time, ready, mask, self._h, u, 0.0)
+        return self._fused.probs.argmax(-1).T if self.greedy else sampled
 
 
 class RandomPolicy(TeamPolicy):
     """Uniform over each agent's available actions (the baseline drawn when there is no checkpoint)."""
 
-    def _logits(self, obs: torch.Tensor, time: torch.Tensor, ready: torch.Tensor) -> torch.Tensor:
-        return torch.zeros(self.n_agents, obs.shape[1], self.n_actions)
+    def _choose(self, obs: np.ndarray, time: np.ndarray, ready: np.ndarray, mask: np.ndarray | None,
+                u: np.ndarray) -> np.ndarray:
+        shape = (self.n_agents, ready.shape[0], self.n_actions)
+        if self.greedy:
+            return np.zeros(ready.shape, np.int64) if mask is None else (mask > 0).argmax(-1)
+        return _sample_uniform(None if mask is None else mask.transpose(1, 0, 2), shape, u).T
 
 
 def policy_from_payload(data: Mapping[str, Any], *, greedy: bool = False, seed: int | None = None,
@@ -210,6 +212,7 @@ def policy_from_payload(data: Mapping[str, Any], *, greedy: bool = False, seed: 
                              "env_config": dict(meta["env_config"]), **details, **dict(info or {})})
 
 
-def load_policy(path: str | Path, *, greedy: bool = False, seed: int | None = None) -> ActorPolicy:
-    """The team of an actor file or full checkpoint at ``path``."""
-    return policy_from_payload(read_policy_file(path), greedy=greedy, seed=seed, source=str(path))
+def load_policy(path: str | Path, *, greedy: bool = False, seed: int | None = None,
+                trust: bool = False) -> ActorPolicy:
+    """The team of an actor file or full checkpoint at ``path`` (``trust``: see :func:`read_policy_file`)."""
+    return policy_from_payload(read_policy_file(path, trust=trust), greedy=greedy, seed=seed, source=str(path))

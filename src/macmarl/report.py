@@ -18,6 +18,9 @@ instadeepai/marl-eval (:mod:`macmarl.reporting.marl_eval`), to aggregate macmarl
 other results there.
 
 Failed and unfinished runs are named (and counted) in the printed summary and the Markdown.
+Smoke runs (``experiment=smoke``, checks of an install) are not results: they are skipped, and
+named as skipped (``macmarl-report runs`` right after the README's first commands reports the
+default run alone).
 An unfinished run with evaluations (say a long run interrupted before its budget) stays out of
 the table but is set beside the paper's seeds at the timesteps it reached
 (:mod:`macmarl.reporting.partial`) and drawn dotted in the figure.
@@ -69,12 +72,22 @@ class Report:
     @property
     def unfinished(self) -> list[Run]:
         """Every run that did not finish cleanly (failed, running, stale, broken, ...)."""
-        return [run for run in self.runs if not run.finished]
+        return [run for run in self.runs if not run.finished and not run.skipped]
+
+    @property
+    def skipped(self) -> list[Run]:
+        """The smoke runs: checks of an install, not results."""
+        return [run for run in self.runs if run.skipped]
 
     def summary_line(self) -> str:
-        counts = Counter(run.status for run in self.runs)
+        counted = [run for run in self.runs if not run.skipped]
+        counts = Counter(run.status for run in counted)
         parts = ", ".join(f"{n} {status}" for status, n in sorted(counts.items()))
-        return f"{len(self.runs)} runs found ({parts}); {len(self.unfinished)} did not finish"
+        found = f"{len(counted)} runs found" + (f" ({parts})" if parts else "")
+        line = f"{found}; {len(self.unfinished)} did not finish"
+        if self.skipped:
+            line += f"; skipped {len(self.skipped)} smoke run{'s' if len(self.skipped) > 1 else ''} (not results)"
+        return line
 
     def solved_rules(self) -> list[str]:
         rules = {str(row["env"]): str(row["solved_rule"]) for row in self.rows}
@@ -108,6 +121,8 @@ class Report:
         if self.unfinished:
             title = f"Runs that did not finish ({len(self.unfinished)} of {len(self.runs)}; not in the table unless marked)"
             sections.append((title, self.unfinished_lines()))
+        if self.skipped:
+            sections.append((f"Skipped: smoke runs ({len(self.skipped)})", [run.describe() for run in self.skipped]))
         if self.partial:
             sections.append(("Unfinished runs beside the paper at the same timesteps",
                              [p.describe(self.with_paper_curves) for p in self.partial]))
@@ -159,13 +174,14 @@ def build_report(
     n_boot: int = 2000,
     bootstrap_seed: int = 0,
     grid_points: int = DEFAULT_GRID_POINTS,
+    include_smoke: bool = False,
 ) -> Report:
     """Load, aggregate and write the report of ``sweep_dir``; bad input raises ValueError."""
     sweep_dir = Path(sweep_dir)
     # Read the reference files first: a typo in their path should fail before any work.
     finals_reference = load_paper_finals(paper_final) if paper_final else None
     curves_reference = load_paper_curves(paper_curves) if paper_curves else None
-    runs = load_runs(sweep_dir, stale_after_s=stale_after_s)
+    runs = load_runs(sweep_dir, stale_after_s=stale_after_s, include_smoke=include_smoke)
     finals = final_returns(runs, last_frac, include_unfinished=include_unfinished)
     summaries = aggregate(finals, n_boot=n_boot, seed=bootstrap_seed)
     not_used = Counter(run.key for run in runs if run.stands_for_seed and not run.usable(include_unfinished))
@@ -226,6 +242,8 @@ def _parser() -> argparse.ArgumentParser:
         help="fraction of the last evaluations averaged into a seed's final return (default 0.05)")
     add("--include-unfinished", action="store_true",
         help="also use runs that have not finished (e.g. to look at a sweep in progress)")
+    add("--include-smoke", action="store_true",
+        help="also use experiment=smoke runs, which are skipped otherwise (to check the report on a smoke sweep)")
     add("--stale-hours", type=float, default=DEFAULT_STALE_AFTER_S / 3600,
         help="a 'running' run unchanged for this long is reported as stale (default 1)")
     add("--bootstrap", type=int, default=2000, help="bootstrap resamples for the IQM CI (default 2000)")
@@ -247,7 +265,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"macmarl-report: error: {exc}", file=sys.stderr)
             return 2
         used = sum(run.stands_for_seed and run.usable(args.include_unfinished) for run in runs)
-        print(f"Wrote {path}: {used} of {len(runs)} runs (marl-eval raw-data layout)")
+        smoke = sum(run.skipped for run in runs)
+        skipped = f"; skipped {smoke} smoke run{'s' if smoke > 1 else ''} (not results)" if smoke else ""
+        print(f"Wrote {path}: {used} of {len(runs) - smoke} runs (marl-eval raw-data layout){skipped}")
         return 0
     try:
         report = build_report(
@@ -260,6 +280,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             stale_after_s=args.stale_hours * 3600,
             n_boot=args.bootstrap,
             bootstrap_seed=args.bootstrap_seed,
+            include_smoke=args.include_smoke,
         )
     except (ValueError, FileNotFoundError) as exc:
         print(f"macmarl-report: error: {exc}", file=sys.stderr)

@@ -6,21 +6,39 @@ whether a run is finished, can be resumed from a checkpoint, or starts afresh (t
 the benchmark scripts use it). :func:`plan_start` decides what a start does with a directory,
 and refuses with :class:`RunRefused` whatever would damage a record of earlier work. Both only
 read: a refused start leaves every file of the run as it was.
+
+One process runs a directory at a time: :class:`RunLock` is an advisory lock
+(``fcntl.flock``) on ``run.lock`` in the run directory, which names its holder (PID, host,
+start time); the trainer holds it for the whole run, from before its checks to its end. A
+second start is refused naming the holder; a lock file left by a process that died is not
+locked any more (the kernel drops the lock with the process) and is taken over. The lock file
+is removed when the run ends, and so are the directories that taking it created when the start
+was refused: a refused start leaves nothing behind.
 """
 
 from __future__ import annotations
 
+import contextlib
+import datetime
 import json
 import logging
+import os
 import shutil
+import socket
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
 log = logging.getLogger("macmarl")
 
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not POSIX: runs are not locked
+    fcntl = None  # type: ignore[assignment]
+
 RUN_FILES = ("metrics.csv", "status.json", "checkpoints", "config.yaml", ".hydra", "train.log")
 CHECKPOINT = Path("checkpoints") / "last.pt"
+LOCK_FILE = "run.lock"
 
 RunState = Literal["finished", "resumable", "fresh"]
 
@@ -103,10 +121,13 @@ def plan_start(run_dir: Path, resume: bool, overwrite: bool) -> StartPlan:
     if existing and not overwrite:
         status = read_status(run_dir)
         if state == "finished":
-            held, advice = (f"a finished run ({status.get('timesteps', 0)} timesteps)",
-                            "resume=true with a larger total_timesteps trains it further")
+            held = f"a finished run ({status.get('timesteps', 0)} timesteps)"
+            advice = ("resume=true with a larger total_timesteps trains it further" if has_checkpoint else
+                      f"it has no checkpoint ({CHECKPOINT}), so it cannot be trained further")
         elif status.get("status"):
-            held, advice = f"a {status['status']} run ({status.get('timesteps', 0)} timesteps)", "resume=true continues it"
+            article = "an" if str(status["status"])[:1] in "aeiou" else "a"
+            held = f"{article} {status['status']} run ({status.get('timesteps', 0)} timesteps)"
+            advice = "resume=true continues it"
         else:
             held, advice = f"files of a run ({', '.join(existing)})", "resume=true continues it"
         raise RunRefused(f"run directory {run_dir} already holds {held}: {advice}, overwrite=true replaces it, "
@@ -122,3 +143,114 @@ def clear_run_files(run_dir: Path, names: tuple[str, ...]) -> None:
             shutil.rmtree(path)
         elif path.exists():
             path.unlink()
+
+
+def _describe(holder: dict[str, Any]) -> str:
+    if not holder:
+        return "another process (it has not written its name yet)"
+    return f"pid {holder.get('pid', '?')} on {holder.get('host', '?')} (since {holder.get('started', '?')})"
+
+
+def _read_holder(fd: int) -> dict[str, Any]:
+    try:
+        data = json.loads(os.pread(fd, 4096, 0) or b"{}")
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def lock_holder(run_dir: Path) -> str | None:
+    """Who runs ``run_dir`` now (``"pid N on host (since ...)"``), or ``None`` when no process holds its lock."""
+    if fcntl is None:
+        return None
+    try:
+        fd = os.open(Path(run_dir) / LOCK_FILE, os.O_RDONLY)
+    except OSError:
+        return None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except OSError:
+            return _describe(_read_holder(fd))
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        return None
+    finally:
+        os.close(fd)
+
+
+class RunLock:
+    """The lock of one run directory, held from :meth:`acquire` to :meth:`release` (or as a ``with`` block).
+
+    :meth:`acquire` creates the directory if needed and raises :class:`RunRefused` naming the
+    holder when another process holds the lock. :meth:`release` removes the lock file, and the
+    directories :meth:`acquire` created if they are still empty (the start was refused).
+    """
+
+    def __init__(self, run_dir: str | Path):
+        self.run_dir = Path(run_dir)
+        self.path = self.run_dir / LOCK_FILE
+        self._fd: int | None = None
+        self._created: list[Path] = []
+
+    def acquire(self) -> None:
+        if fcntl is None:
+            return
+        missing = [d for d in (self.run_dir, *self.run_dir.parents) if not d.exists()]
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        self._created = missing  # deepest first
+        try:
+            self._fd = self._lock()
+        except BaseException:
+            self._remove_created()
+            raise
+
+    def _lock(self) -> int:
+        while True:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                holder = _read_holder(fd)
+                os.close(fd)
+                raise RunRefused(f"run directory {self.run_dir} is being run by {_describe(holder)}: one run per "
+                                 f"directory; wait for it to end or stop it (a lock {self.path} left by a process "
+                                 "that died is taken over), or choose another run_dir or seed") from None
+            try:
+                same = os.fstat(fd).st_ino == os.stat(self.path).st_ino
+            except FileNotFoundError:
+                same = False
+            if same:  # not a file its last holder removed while we opened it
+                break
+            os.close(fd)
+        previous = _read_holder(fd)
+        if previous:
+            log.warning("%s: took over the lock of %s, which no longer runs it", self.run_dir, _describe(previous))
+        me = {"pid": os.getpid(), "host": socket.gethostname(),
+              "started": datetime.datetime.now().astimezone().isoformat(timespec="seconds")}
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, (json.dumps(me) + "\n").encode(), 0)
+        os.fsync(fd)
+        return fd
+
+    def release(self) -> None:
+        if self._fd is not None:
+            with contextlib.suppress(OSError):
+                self.path.unlink()
+            os.close(self._fd)  # drops the lock
+            self._fd = None
+        self._remove_created()
+
+    def _remove_created(self) -> None:
+        for directory in self._created:  # deepest first; stops at the first that holds something
+            try:
+                directory.rmdir()
+            except OSError:
+                break
+        self._created = []
+
+    def __enter__(self) -> RunLock:
+        self.acquire()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()

@@ -173,12 +173,15 @@ class Runner:
 
     # ------------------------------------------------------------------ checkpointing
     def state_dict(self) -> dict:
+        """Arrays and plain values only (the env core as its ``get_state()``). The rollout buffer is
+        stored only under continuous collection: faithful collection starts every copy afresh."""
+        keep_buffer = self.buffer is not None and self.mode == "continuous"
         return {
             "started": self._started, "obs": self._obs.copy(), "ready": self._ready.copy(),
             "mask": None if self._mask is None else self._mask.copy(), "t": self._t.copy(),
             "h": self._h.clone(), "ret": self._ret.copy(), "disc_ret": self._disc_ret.copy(),
-            "rng": self.rng.bit_generator.state, "core": self.core,
-            "buffer": None if self.buffer is None else self.buffer.state_dict(),
+            "rng": self.rng.bit_generator.state, "core": self.core.get_state(),
+            "buffer": self.buffer.state_dict() if keep_buffer else None,
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -187,6 +190,6 @@ class Runner:
         self._set_h(state["h"].clone())
         self._ret, self._disc_ret = state["ret"], state["disc_ret"]
         self.rng.bit_generator.state = state["rng"]
-        self.core = state["core"]
+        self.core.set_state(state["core"])
         if self.buffer is not None and state["buffer"] is not None:
             self.buffer.load_state_dict(state["buffer"])

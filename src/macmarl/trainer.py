@@ -21,13 +21,17 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from macmarl.algorithms import build_learner
+from macmarl.algorithms.precision import (cuda_rng_states, resolve_device, set_cuda_rng_states,
+                                          use_deterministic_algorithms)
+from macmarl.atomic import atomic_write
 from macmarl.buffer import build_batch
-from macmarl.checkpoint import CheckpointError, config_differences, read_checkpoint, save_checkpoint, saved_config
+from macmarl.checkpoint import (CheckpointError, config_differences, load_file, read_checkpoint, save_checkpoint,
+                                saved_config)
 from macmarl.config import ExperimentConfig, validate_config
 from macmarl.interrupt import StopOnSignal, TrainingInterrupted
 from macmarl.metrics import METRIC_COLUMNS, MetricsCSV, Progress, WandbLogger, read_history, read_metrics, write_status
 from macmarl.policy import actor_checkpoint
-from macmarl.rundir import CHECKPOINT, RunRefused, clear_run_files, plan_start, read_status
+from macmarl.rundir import CHECKPOINT, RunLock, RunRefused, clear_run_files, plan_start, read_status
 from macmarl.runner import Runner
 from macmarl_envs.core import VecEnvCore
 
@@ -108,7 +112,7 @@ def _checkpoint_meta(cfg: DictConfig, core: VecEnvCore) -> dict[str, Any]:
 def _setup_torch(cfg: DictConfig) -> None:
     torch.set_num_threads(int(cfg.train.torch_threads))
     if cfg.train.deterministic:
-        torch.use_deterministic_algorithms(True)
+        use_deterministic_algorithms(resolve_device(cfg.train.device))
     torch.manual_seed(int(cfg.seed))
 
 
@@ -160,6 +164,7 @@ def _load_run_state(data: dict[str, Any], path: Path, meta: dict[str, Any], lear
         runner.load_state_dict(data["runner"])
         evaluator.load_state_dict(data["evaluator"])
         torch.set_rng_state(data["torch_rng"])
+        set_cuda_rng_states(data.get("cuda_rng", []))  # the dropout masks of a CUDA learner
     except (KeyError, RuntimeError, TypeError, ValueError) as exc:
         reason = (str(exc).strip().splitlines() or [""])[0]
         raise CheckpointError(f"checkpoint {path} does not fit this run ({type(exc).__name__}: {reason})") from exc
@@ -171,12 +176,14 @@ def run_training(cfg: DictConfig, run_dir: str | Path, make_core: Callable[[int]
     """Train one (env, algo, seed) run into ``run_dir``; ``resume=true`` continues it from its checkpoint.
 
     Everything is checked before anything is written: the config
-    (:func:`~macmarl.config.validate_config`), the run directory
+    (:func:`~macmarl.config.validate_config`), that no other process runs the directory (its
+    :class:`~macmarl.rundir.RunLock`, held to the end of the run), the run directory
     (:func:`~macmarl.rundir.plan_start`), the checkpoint (readable, written with the same
     settings), the config, the env cores and the learner. A refused start raises
     :class:`~macmarl.rundir.RunRefused` (a bad value: its ``ValueError`` as the cause) and
-    leaves every file of the run as it was. Resuming a finished run whose budget is spent
-    changes nothing and returns its result. ``on_start(run_dir)`` is called once the start is
+    leaves every file of the run as it was (and creates none). Resuming a finished run whose
+    budget is spent changes nothing and returns its result; one without a checkpoint, asked
+    for more, is refused. ``on_start(run_dir)`` is called once the start is
     accepted (the app writes Hydra's files there); ``after_iteration(counters)`` after each
     iteration and its checkpoint, if any (an exception it raises ends the run like a crash).
     """
@@ -185,12 +192,25 @@ def run_training(cfg: DictConfig, run_dir: str | Path, make_core: Callable[[int]
         validate_config(cfg)
     except ValueError as exc:
         raise RunRefused(str(exc)) from exc
+    with RunLock(run_dir):
+        return _start(cfg, run_dir, make_core, on_start, after_iteration)
+
+
+def _start(cfg: DictConfig, run_dir: Path, make_core: Callable[[int], VecEnvCore] | None,
+           on_start: Callable[[Path], None] | None,
+           after_iteration: Callable[[dict[str, Any]], None] | None) -> TrainResult:
+    """:func:`run_training` once it holds the run directory's lock."""
     plan = plan_start(run_dir, bool(cfg.resume), bool(cfg.overwrite))
     data = _resume_checkpoint(cfg, run_dir) if plan.resume else None
     if plan.finished and (data is None or not _budget_left(cfg, data["counters"])):
         result = _finished_result(run_dir, data)
-        log.info("%s is already finished (%d timesteps): nothing to do; raise total_timesteps to train it further",
-                 run_dir, result.timesteps)
+        if data is None and _budget_left(cfg, {"timesteps": result.timesteps, "iteration": result.iterations}):
+            raise RunRefused(
+                f"run directory {run_dir} holds a finished run ({result.timesteps} timesteps) without its checkpoint "
+                f"({CHECKPOINT}), so resume=true cannot train it further: overwrite=true trains it again from step 0 "
+                f"to total_timesteps={int(cfg.total_timesteps)}, or choose another run_dir or seed")
+        log.info("%s is already finished (%d timesteps): nothing to do%s", run_dir, result.timesteps,
+                 "; raise total_timesteps to train it further" if data is not None else "")
         return result
     env_name, algo_name, seed = cfg.env.name, cfg.algo.name, int(cfg.seed)
     started = False
@@ -203,7 +223,7 @@ def run_training(cfg: DictConfig, run_dir: str | Path, make_core: Callable[[int]
         run_dir.mkdir(parents=True, exist_ok=True)
         if on_start is not None:
             on_start(run_dir)
-        (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+        atomic_write(run_dir / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
         done = data["counters"] if data is not None else {"timesteps": 0, "wall_s": 0.0}
         write_status(run_dir, "running", env_name, algo_name, seed, done["timesteps"], done["wall_s"])
         if data is not None:
@@ -228,6 +248,24 @@ def run_training(cfg: DictConfig, run_dir: str | Path, make_core: Callable[[int]
         if started:
             _record_end(run_dir, cfg, "failed", f"{type(exc).__name__}: {exc}")
         raise
+
+
+def _best_return(best_path: Path, history: list[dict[str, str]]) -> float:
+    """The evaluation a resumed run must beat to replace ``best.pt``: the one ``best.pt`` holds, or
+    without a readable ``best.pt`` the best of the run's recorded curve (``-inf`` without either).
+
+    Not the checkpoint's ``best_return``: a run may have written a better ``best.pt`` after its
+    last checkpoint, and a resumed run that is not bit-exact (another device) would not meet that
+    evaluation again.
+    """
+    if best_path.is_file():
+        try:
+            return float(load_file(best_path)["return_mean"])
+        except (CheckpointError, KeyError, TypeError, ValueError) as exc:
+            log.warning("%s is unreadable (%s); the resumed run replaces it once it beats the recorded curve",
+                        best_path, exc)
+    recorded = [float(row["eval/return_mean"]) for row in history if row.get("eval/return_mean")]
+    return max(recorded, default=float("-inf"))
 
 
 def _record_end(run_dir: Path, cfg: DictConfig, status: str, error: str, timesteps: int | None = None) -> None:
@@ -270,6 +308,7 @@ def _train(cfg: DictConfig, run_dir: Path, data: dict[str, Any] | None, make_cor
         counters.update(data["counters"])
         last_stats = data["last_stats"]
         history = read_history(run_dir / "metrics.csv", counters["metric_rows"])
+        counters["best_return"] = _best_return(best_path, history)
     begin()
     metrics = MetricsCSV(run_dir / "metrics.csv", history)
     label = f"{cfg.env.name}/{cfg.algo.name}/seed{seed}"
@@ -286,6 +325,7 @@ def _train(cfg: DictConfig, run_dir: Path, data: dict[str, Any] | None, make_cor
         save_checkpoint(ckpt_path, {
             "meta": meta, "config": resolved, "learner": learner.state_dict(), "runner": runner.state_dict(),
             "evaluator": evaluator.state_dict(), "torch_rng": torch.get_rng_state(),
+            "cuda_rng": cuda_rng_states(),
             "counters": dict(counters), "last_stats": last_stats,
         })
 

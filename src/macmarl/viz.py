@@ -85,6 +85,9 @@ def timeline(episode: EpisodeTrace, title: str | None = None) -> Figure:
     strip.bar(x, r, width=0.9, color=np.where(r > 0, "tab:green", np.where(r < 0, "tab:red", "0.6")))
     strip.axhline(0, color="0.4", linewidth=0.6)
     strip.set_yscale("symlog", linthresh=1.0)
+    # Autoscaling puts the axis edge at the tallest bar, whose label then runs off the top: a factor
+    # of 4 beyond the extreme rewards (0.6 decades on the symmetric-log scale) keeps bars and labels in.
+    strip.set_ylim(4 * min(float(r.min(initial=0.0)), -1.0), 4 * max(float(r.max(initial=0.0)), 1.0))
     strip.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
     strip.yaxis.set_minor_formatter(NullFormatter())
     strip.set_ylabel("team reward", fontsize=8)

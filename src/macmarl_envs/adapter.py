@@ -77,13 +77,27 @@ class ParallelEnvCore(VecEnvCore):
             if "cur_macro" in info:
                 self._cur_macro[b, i] = int(info["cur_macro"])
 
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore the batched arrays and generators; the wrapped envs (Python objects, not in a
+        checkpoint) are at their saved state again only once reset, so a copy stepped before its
+        reset raises (resume continuous collection of such envs is not possible)."""
+        super().set_state(state)
+        self._restored = np.ones(self.num_envs, bool)
+
     def _reset_envs(self, idx: np.ndarray, options: dict[str, Any] | None) -> None:
+        if hasattr(self, "_restored"):
+            self._restored[idx] = False
         for b in idx:
             seed = int(self._rngs[b].integers(2**31 - 1))
             obs, infos = self.envs[b].reset(seed=seed, options=options)
             self._read(int(b), obs, infos, True)
 
     def _step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if hasattr(self, "_restored") and self._restored.any():
+            raise RuntimeError(f"{self.name}: copies {self._restored.nonzero()[0].tolist()} were restored from a "
+                               "checkpoint in the middle of an episode, but a PettingZoo env's own state is not "
+                               "stored in checkpoints: resume such runs with train.collection=faithful (every "
+                               "collection resets all copies)")
         reward = np.zeros(self.num_envs)
         terminated = np.zeros(self.num_envs, bool)
         for b, env in enumerate(self.envs):

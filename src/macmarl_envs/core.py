@@ -223,6 +223,59 @@ class VecEnvCore(ABC):
     def render_frame(self, index: int = 0, mode: str = "ansi") -> str | np.ndarray:
         """Picture of env copy ``index``: ``"ansi"`` text map or ``"rgb_array"`` uint8 image."""
 
+    # ------------------------------------------------------------------ running state (checkpoints)
+    def get_state(self) -> dict[str, Any]:
+        """The copies' running state as arrays and plain values (what a checkpoint stores).
+
+        ``arrays``: a copy of every writable NumPy array attribute and of every NamedTuple of
+        arrays (a kernel's state); ``rngs``: each copy's generator as its bit-generator state;
+        ``flags``: the reset/ended flags. Everything else is configuration, rebuilt by
+        ``__init__`` from the same arguments. A subclass with running state in other objects
+        adds it by extending this method and :meth:`set_state`.
+        """
+        arrays: dict[str, Any] = {}
+        for name, value in vars(self).items():
+            if isinstance(value, np.ndarray) and value.flags.writeable:
+                arrays[name] = value.copy()
+            elif isinstance(value, tuple) and hasattr(value, "_fields") and value and all(
+                    isinstance(v, np.ndarray) for v in value):
+                arrays[name] = {f: v.copy() for f, v in zip(value._fields, value)}
+        return {"arrays": arrays, "rngs": [g.bit_generator.state for g in self._rngs],
+                "flags": {"any_ended": self._any_ended, "has_reset": self._has_reset}}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`get_state` returned, writing arrays in place (views stay shared).
+
+        Raises ``ValueError`` naming the first array whose shape or dtype does not fit this core.
+        """
+        for name, saved in state["arrays"].items():
+            current = getattr(self, name, None)
+            pairs = ([(name, current, saved)] if not isinstance(saved, dict) else
+                     [(f"{name}.{f}", getattr(current, f, None), v) for f, v in saved.items()])
+            for label, target, value in pairs:
+                if not isinstance(target, np.ndarray) or target.shape != value.shape or target.dtype != value.dtype:
+                    have = f"{target.dtype}{list(target.shape)}" if isinstance(target, np.ndarray) else "nothing"
+                    raise ValueError(f"{self.name}: saved state {label} is {value.dtype}{list(value.shape)}, this "
+                                     f"core has {have}")
+                if not target.flags.writeable:  # a constant of this core (a v1 file's unpickled core saved it too)
+                    if not np.array_equal(target, value):
+                        raise ValueError(f"{self.name}: saved state {label} differs from this core's constant")
+                    continue
+                target[...] = value
+        rngs = []
+        for saved in state["rngs"]:
+            kind = getattr(np.random, str(saved["bit_generator"]), None)
+            if not (isinstance(kind, type) and issubclass(kind, np.random.BitGenerator)):
+                raise ValueError(f"{self.name}: saved state names no NumPy bit generator ({saved['bit_generator']!r})")
+            bit_generator = kind()
+            bit_generator.state = saved
+            rngs.append(np.random.Generator(bit_generator))
+        if len(rngs) != self.num_envs:
+            raise ValueError(f"{self.name}: saved state has {len(rngs)} generators for {self.num_envs} env copies")
+        self._rngs = rngs
+        self._any_ended = bool(state["flags"]["any_ended"])
+        self._has_reset = bool(state["flags"]["has_reset"])
+
     # ------------------------------------------------------------------ helpers
     def rng(self, index: int) -> np.random.Generator:
         """The generator of env copy ``index`` (for randomized layouts)."""

@@ -51,7 +51,7 @@ def register_learner(learner: type[ActorCriticLearner], losses: Mapping[str, Cal
 
 
 register_learner(ActorCriticLearner, {"ppo": ppo_loss, "ppo_adv_norm": ppo_adv_norm_loss},
-                 reads=("n_epochs", "clip_ratio", "ent_coef"))
+                 reads=("n_epochs", "clip_ratio", "ent_coef", "entropy_of"))
 register_learner(MacroTDLearner, {"vanilla": vanilla_loss}, reads=("advantage_at", "faithful_bootstrap_time"))
 
 

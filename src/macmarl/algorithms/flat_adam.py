@@ -20,26 +20,46 @@ from typing import Any, Iterable
 import torch
 
 
+def view_into(params: list[torch.nn.Parameter], flat: torch.Tensor, attr: str = "data") -> list[tuple[int, int]]:
+    """Set ``p.<attr>`` of every parameter to its consecutive slice of ``flat``; returns ``(offset, numel)`` each."""
+    slices, offset = [], 0
+    for p in params:
+        n = p.numel()
+        setattr(p, attr, flat[offset:offset + n].view_as(p))
+        slices.append((offset, n))
+        offset += n
+    return slices
+
+
+def flatten_parameters(params: Iterable[torch.nn.Parameter], pin_memory: bool = False) -> torch.Tensor:
+    """One flat tensor holding the parameters' values in order (pinned host memory with
+    ``pin_memory``), every parameter made a view of it: a copy between two such modules is one copy."""
+    params = list(params)
+    with torch.no_grad():
+        flat = torch.cat([p.detach().reshape(-1) for p in params])
+    if pin_memory:
+        flat = flat.pin_memory()
+    view_into(params, flat)
+    return flat
+
+
 class FlatAdam(torch.optim.Adam):
     def __init__(self, params: Iterable[torch.nn.Parameter], lr: float, fused: bool = True):
         params = list(params)
         super().__init__(params, lr=lr, fused=fused)
         if len({(p.dtype, p.device) for p in params}) > 1:
             raise ValueError("FlatAdam needs parameters of one dtype on one device")
-        with torch.no_grad():
-            flat = torch.cat([p.detach().reshape(-1) for p in params])
+        flat = flatten_parameters(params)
         grad = torch.zeros_like(flat)
-        self._slices: list[tuple[torch.nn.Parameter, int, int]] = []
-        offset = 0
-        for p in params:
-            n = p.numel()
-            p.data = flat[offset:offset + n].view_as(p)
-            p.grad = grad[offset:offset + n].view_as(p)
-            self._slices.append((p, offset, n))
-            offset += n
+        self._slices = [(p, o, n) for p, (o, n) in zip(params, view_into(params, grad, "grad"))]
         self._flat = torch.nn.Parameter(flat)
         self._flat.grad = grad
         self._inner = torch.optim.Adam([self._flat], lr=lr, fused=fused)
+
+    @property
+    def flat(self) -> torch.Tensor:
+        """The flat parameter buffer, of which every parameter is a view."""
+        return self._flat
 
     def zero_grad(self, set_to_none: bool = True) -> None:
         self._flat.grad.zero_()
@@ -82,8 +102,8 @@ class FlatAdam(torch.optim.Adam):
         if len(steps) > 1:
             raise ValueError(f"parameters were stepped different numbers of times ({sorted(steps)})")
         flat = self._flat
-        self._inner.state[flat] = {
-            "step": per_param[0]["step"].detach().clone().to(torch.float32),
+        self._inner.state[flat] = {  # fused Adam keeps its step count on the parameters' device
+            "step": per_param[0]["step"].detach().to(flat.device, torch.float32, copy=True),
             "exp_avg": torch.cat([s["exp_avg"].reshape(-1) for s in per_param]).to(flat.device, flat.dtype),
             "exp_avg_sq": torch.cat([s["exp_avg_sq"].reshape(-1) for s in per_param]).to(flat.device, flat.dtype),
         }

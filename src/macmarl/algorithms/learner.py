@@ -20,10 +20,11 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from macmarl.algorithms.components import CRITICS, LOSSES, RETURN_TARGETS, lookup
-from macmarl.algorithms.flat_adam import FlatAdam
+from macmarl.algorithms.flat_adam import FlatAdam, flatten_parameters
 from macmarl.algorithms.precision import autocast, check_precision, resolve_device
 from macmarl.buffer import Batch
 from macmarl.networks.actor import ActorInputs, StackedActor, mixed_log_probs
+from macmarl.networks.kernel_arrays import uses_kernels
 
 
 def plain_config(cfg: Any) -> Any:
@@ -44,12 +45,21 @@ def make_adam(params, lr: float) -> torch.optim.Adam:
         return torch.optim.Adam(params, lr=lr, foreach=True)
 
 
-def batch_to(batch: Batch, device: torch.device) -> Batch:
-    """``batch`` with every tensor on ``device`` (itself when already there)."""
+def batch_to(batch: Batch, device: torch.device, pin: bool | None = None) -> Batch:
+    """``batch`` with every tensor on ``device`` (itself when already there); with ``pin`` (default:
+    to CUDA) through pinned memory with ``non_blocking`` copies, so the host does not wait for them."""
     if batch.point_obs.device == device:
         return batch
+    pin = device.type == "cuda" if pin is None else pin
     moved = {f.name: getattr(batch, f.name) for f in dataclasses.fields(batch)}
-    return Batch(**{k: v.to(device) if isinstance(v, torch.Tensor) else v for k, v in moved.items()})
+    return Batch(**{k: (v.pin_memory() if pin else v).to(device, non_blocking=pin) if isinstance(v, torch.Tensor)
+                    else v for k, v in moved.items()})
+
+
+def trains_collection_actor(device: torch.device) -> bool:
+    """Whether a learner on ``device`` trains the collection actor itself (the CPU), or a copy
+    that ``publish_actor`` writes back (any other device; tests patch this to run that path on a CPU)."""
+    return device.type == "cpu"
 
 
 class ActorCriticLearner:
@@ -67,19 +77,25 @@ class ActorCriticLearner:
             raise ValueError(f"algo.n_minibatch={cfg.n_minibatch}: only full-batch updates (1) are implemented")
         if cfg.n_epochs < 1:
             raise ValueError(f"algo.n_epochs must be >= 1, got {cfg.n_epochs}")
+        if cfg.entropy_of not in ("mixture", "softmax"):
+            raise ValueError(f"algo.entropy_of={cfg.entropy_of!r}: expected 'mixture' or 'softmax'")
         self.device = resolve_device(device)
         check_precision(precision, self.device)
         self.cfg, self.gamma, self.precision = cfg, gamma, precision
         self.actor = StackedActor(n_agents, obs_dim, n_actions, tuple(cfg.actor_mlp), cfg.actor_rnn, max_len,
                                   time_emb=cfg.time_emb_actor, time_emb_dim=cfg.time_emb_dim,
                                   layer_norm=cfg.use_actor_ln)
-        self.train_actor = self.actor if self.device.type == "cpu" else copy.deepcopy(self.actor).to(self.device)
+        shared = trains_collection_actor(self.device)
+        self.train_actor = self.actor if shared else copy.deepcopy(self.actor).to(self.device)
         self.critic = lookup(CRITICS, cfg.critic, "algo.critic")(cfg, n_agents, obs_dim, max_len).to(self.device)
         self.target_critic = copy.deepcopy(self.critic)
         self.return_target = lookup(RETURN_TARGETS, cfg.return_target, "algo.return_target")
         self.actor_loss = lookup(LOSSES, cfg.loss, "algo.loss")
         self.actor_opt = make_adam(self.train_actor.parameters(), cfg.a_lr)
         self.critic_opt = make_adam(self.critic.parameters(), cfg.c_lr)
+        # the collection actor as one flat (pinned) buffer: publish_actor is then one copy
+        self._actor_flat = None if shared else flatten_parameters(self.actor.parameters(),
+                                                                  pin_memory=self.device.type == "cuda")
 
     def sync_target(self) -> None:
         """Hard copy of the online critic (PopArt statistics included) into the target critic."""
@@ -92,10 +108,15 @@ class ActorCriticLearner:
     def prepare(self, batch: Batch) -> tuple[Batch, Any, ActorInputs]:
         """The batch on the learner's device and what the critics and actors read of it, once per update."""
         batch = batch_to(batch, self.device)
-        return batch, self.critic.prepare(batch), self.train_actor.prepare(batch)
+        critic_in, actor_in = self.critic.prepare(batch), self.train_actor.prepare(batch)
+        if not uses_kernels(self.device):  # the tensor-op unroll's index tensors, built before the epochs
+            for packing in (critic_in.packing, actor_in.packing):
+                packing.pad_index(self.device)
+        return batch, critic_in, actor_in
 
     def log_probs(self, inputs: ActorInputs, eps: float) -> tuple[torch.Tensor, torch.Tensor]:
-        """``(log pi_eps(a) [N, E, M], entropy of pi_eps [N, E, M])`` over each agent's own sequence.
+        """``(log pi_eps(a) [N, E, M], entropy [N, E, M])`` over each agent's own sequence: the entropy
+        of pi_eps, or of the actor's own softmax (pi at eps = 0) with ``algo.entropy_of=softmax``.
 
         Always float32: under bf16 the log-probabilities of an actor that one Adam step moved
         change by rounding as much as by the step (measured on ovcA7: ~3e-3 mean, 2e-2 max,
@@ -104,7 +125,8 @@ class ActorCriticLearner:
         logits = self.train_actor.packed_logits(inputs)
         logp_all = mixed_log_probs(logits, eps, inputs.mask)
         logp = logp_all.gather(-1, inputs.action[..., None]).squeeze(-1)
-        entropy = -(logp_all.exp() * logp_all).sum(-1)
+        own = logp_all if self.cfg.entropy_of == "mixture" or eps == 0.0 else mixed_log_probs(logits, 0.0, inputs.mask)
+        entropy = -(own.exp() * own).sum(-1)
         return inputs.unpacked(logp), inputs.unpacked(entropy)
 
     def values(self, critic: torch.nn.Module, inputs: Any, dropout: bool) -> torch.Tensor:
@@ -121,11 +143,14 @@ class ActorCriticLearner:
         opt.step()
 
     def publish_actor(self) -> None:
-        """Copy the trained actor's weights into the collection actor (a no-op on the CPU)."""
-        if self.train_actor is not self.actor:
-            with torch.no_grad():
-                for dst, src in zip(self.actor.parameters(), self.train_actor.parameters()):
-                    dst.copy_(src)
+        """Copy the trained actor's weights into the collection actor (a no-op on the CPU): one
+        copy of the optimiser's flat buffer into the collection actor's (both in parameter order)."""
+        if self._actor_flat is None:
+            return
+        with torch.no_grad():
+            opt_flat = getattr(self.actor_opt, "flat", None)
+            src = opt_flat if opt_flat is not None else torch.cat([p.reshape(-1) for p in self.train_actor.parameters()])
+            self._actor_flat.copy_(src.detach())
 
     def update(self, batch: Batch, eps: float) -> dict[str, float]:
         cfg = self.cfg
@@ -144,7 +169,6 @@ class ActorCriticLearner:
         n_valid = vf.sum().clamp(min=1.0)
         av = batch.agent_valid.float()
         n_agent_valid = av.sum().clamp(min=1.0)
-        stats: dict[str, float] = {}
         logp_old = None
         for _ in range(cfg.n_epochs):
             values = self.values(self.critic, critic_in, dropout=True)[:, :-1]
@@ -161,13 +185,13 @@ class ActorCriticLearner:
                 agent_entropy = (entropy * av).sum(dim=(1, 2)) / av.sum(dim=(1, 2)).clamp(min=1.0)
                 actor_loss = policy_loss - cfg.ent_coef * agent_entropy.sum()
             self._step(self.actor_opt, actor_loss, self.train_actor.parameters())
-            stats = {
-                "value_loss": float(value_loss.detach()), "policy_loss": float(policy_loss.detach()),
-                "entropy": float((entropy.detach() * av).sum() / n_agent_valid),
-                **{k: float(v) for k, v in diag.items()},
-            }
         self.publish_actor()
-        return stats
+        # the last epoch's losses, read once the epochs are done (no host sync inside an epoch)
+        return {
+            "value_loss": float(value_loss.detach()), "policy_loss": float(policy_loss.detach()),
+            "entropy": float((entropy.detach() * av).sum() / n_agent_valid),
+            **{k: float(v) for k, v in diag.items()},
+        }
 
     # ------------------------------------------------------------------ checkpointing
     def state_dict(self) -> dict:

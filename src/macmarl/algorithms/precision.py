@@ -5,12 +5,14 @@ the CPU; only the learner and its batch move. ``precision``: ``fp32``, or ``bf16
 of the critic passes (their backward follows; the actors stay float32, see
 ``ActorCriticLearner.log_probs``), refused at start-up where the device has no bf16
 arithmetic, so that the setting never silently does nothing. Weights, Adam, PopArt
-statistics, returns and GAE are float32/float64 in both.
+statistics, returns and GAE are float32/float64 in both. Also here: what ``train.deterministic``
+needs on each device, and the CUDA generator states a checkpoint carries.
 """
 
 from __future__ import annotations
 
 import contextlib
+import os
 
 import torch
 
@@ -56,3 +58,34 @@ def autocast(precision: str, device: torch.device) -> contextlib.AbstractContext
     if precision == "bf16":
         return torch.autocast(device.type, dtype=torch.bfloat16)
     return contextlib.nullcontext()
+
+
+# CUBLAS_WORKSPACE_CONFIG values with which cuBLAS is deterministic (CUDA docs, "Results reproducibility").
+CUBLAS_DETERMINISTIC = (":4096:8", ":16:8")
+
+
+def use_deterministic_algorithms(device: torch.device) -> None:
+    """``train.deterministic=true``: torch's deterministic algorithms and, on CUDA, the cuBLAS
+    workspace setting they require (``CUBLAS_WORKSPACE_CONFIG=:4096:8`` unless already set to a
+    deterministic value; it must precede the process's first cuBLAS call), else refused by name."""
+    if device.type == "cuda":
+        value = os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", CUBLAS_DETERMINISTIC[0])
+        if value not in CUBLAS_DETERMINISTIC:
+            raise ValueError(f"train.deterministic=true on CUDA needs CUBLAS_WORKSPACE_CONFIG set to one of "
+                             f"{CUBLAS_DETERMINISTIC}, but the environment sets {value!r}; unset it or fix it")
+        torch.backends.cudnn.benchmark = False
+    torch.use_deterministic_algorithms(True)
+
+
+def cuda_rng_states() -> list[torch.Tensor]:
+    """The state of every CUDA generator (uint8 CPU tensors) once this process has used CUDA, else ``[]``."""
+    if not (torch.cuda.is_available() and torch.cuda.is_initialized()):
+        return []
+    return [state.cpu() for state in torch.cuda.get_rng_state_all()]
+
+
+def set_cuda_rng_states(states: list[torch.Tensor]) -> None:
+    """Restore :func:`cuda_rng_states` (those of the devices this machine has; nothing without CUDA)."""
+    if states and torch.cuda.is_available():
+        for index, state in enumerate(states[:torch.cuda.device_count()]):
+            torch.cuda.set_rng_state(state, index)

@@ -1,4 +1,4 @@
-"""Adapters to other RL libraries (each an optional extra: ``pip install 'macmarl[torchrl]'`` ...).
+"""Adapters to other RL libraries (each an optional extra: ``pip install -e '.[torchrl]'`` ...).
 
 * :mod:`macmarl.integrations.torchrl`: ``MacroReady`` transform and ``make_torchrl_env``.
 * :mod:`macmarl.integrations.benchmarl`: a BenchMARL task class over every macmarl env name.

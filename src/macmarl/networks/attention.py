@@ -4,7 +4,8 @@ The "sequence" is the ``N`` agent tokens of one joint decision point; a learned 
 table indexed by agent gives each token its identity. The linear maps and LayerNorms are
 plain ``torch.nn``; on the CPU the attention core, the tanh-GELU and the dropout masks are
 numba kernels with hand-written backward passes (:mod:`macmarl.networks.attention_kernels`),
-elsewhere the same arithmetic runs as tensor ops. All dropout masks of a pass are drawn at
+elsewhere the same arithmetic runs as tensor ops. Both compute the attention core in float32
+(float64 stays float64) under bf16 autocast too, on every device. All dropout masks of a pass are drawn at
 once (:func:`dropout_masks`).
 """
 
@@ -19,17 +20,17 @@ from torch.autograd.function import once_differentiable
 from torch.nn import functional as F
 
 from macmarl.networks import attention_kernels as K
-from macmarl.networks.kernel_arrays import as_dtype, kernel_array, torch_dtype
+from macmarl.networks.kernel_arrays import as_dtype, compute_dtype, kernel_array, torch_dtype, uses_kernels
 
 
 def attend(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, mask: torch.Tensor | None) -> torch.Tensor:
     """``(softmax(q k^T / sqrt(hd)) * mask) v`` for ``[rows, heads, N, hd]`` inputs as tensor ops
     (``mask [rows, heads, N, N]``: 0 or ``1 / (1 - p)``, or None); the reference of :class:`AttentionCore`."""
-    scores = (q.unsqueeze(3) * k.unsqueeze(2)).sum(-1) * (1.0 / math.sqrt(q.shape[-1]))  # [rows, heads, N, N]
+    scores = torch.matmul(q, k.transpose(-1, -2)) * (1.0 / math.sqrt(q.shape[-1]))  # [rows, heads, N, N]
     probs = torch.softmax(scores, dim=-1)
     if mask is not None:
         probs = probs * mask
-    return (probs.unsqueeze(-1) * v.unsqueeze(2)).sum(3)
+    return torch.matmul(probs, v)
 
 
 class AttentionCore(torch.autograd.Function):
@@ -69,7 +70,7 @@ class GeluTanh(torch.autograd.Function):
     def forward(ctx, x: torch.Tensor) -> torch.Tensor:
         a = kernel_array(x)
         y = np.empty_like(a)
-        K.gelu_forward(a.reshape(-1), y.reshape(-1), *K.exp_workspace(a.dtype))
+        K.gelu_forward(a.reshape(-1), y.reshape(-1), K.gelu_constants(a.dtype))
         if ctx is not None:
             ctx.dtype, ctx.x = x.dtype, a
         return as_dtype(torch.from_numpy(y), x.dtype)
@@ -80,14 +81,14 @@ class GeluTanh(torch.autograd.Function):
         a = ctx.x
         d_x = np.empty_like(a)
         K.gelu_backward(a.reshape(-1), kernel_array(d_y, torch_dtype(a)).reshape(-1), d_x.reshape(-1),
-                        *K.exp_workspace(a.dtype))
+                        K.gelu_constants(a.dtype))
         return as_dtype(torch.from_numpy(d_x), ctx.dtype)
 
 
 def gelu_tanh(x: torch.Tensor) -> torch.Tensor:
     """tanh-GELU: the kernels for float CPU tensors; torch's own for bf16 (autocast: no conversion
     passes) and on other devices."""
-    if x.device.type != "cpu" or x.dtype == torch.bfloat16:
+    if not uses_kernels(x.device) or x.dtype == torch.bfloat16:
         return F.gelu(x, approximate="tanh")
     if torch.is_grad_enabled() and x.requires_grad:
         return GeluTanh.apply(x)
@@ -97,11 +98,13 @@ def gelu_tanh(x: torch.Tensor) -> torch.Tensor:
 def attention_core(qkv: torch.Tensor, mask: torch.Tensor | None, heads: int, n_tokens: int) -> torch.Tensor:
     """``qkv [R * N, 3d]`` (``N = n_tokens`` per row) -> ``[R * N, d]``: per row and head
     ``(softmax(q k^T / sqrt(hd)) * mask) v``."""
-    if qkv.device.type != "cpu":
+    if not uses_kernels(qkv.device):
         RN, D3 = qkv.shape
         R, d = RN // n_tokens, D3 // 3
-        q, k, v = (t.reshape(R, n_tokens, heads, d // heads).transpose(1, 2) for t in qkv.split(d, dim=-1))
-        return attend(q, k, v, mask).transpose(1, 2).reshape(RN, d)
+        with torch.autocast(qkv.device.type, enabled=False):  # float32 under bf16, as the kernels
+            qkv = qkv.to(compute_dtype(qkv.dtype))
+            q, k, v = (t.reshape(R, n_tokens, heads, d // heads).transpose(1, 2) for t in qkv.split(d, dim=-1))
+            return attend(q, k, v, mask).transpose(1, 2).reshape(RN, d)
     if torch.is_grad_enabled() and qkv.requires_grad:
         return AttentionCore.apply(qkv, mask, heads, n_tokens)
     return AttentionCore.forward(None, qkv, mask, heads, n_tokens)
@@ -113,9 +116,9 @@ def dropout_masks(p: float, shapes: list[tuple[int, ...]], device: torch.device)
     from torch's generator, elsewhere by ``torch.rand``."""
     sizes = [math.prod(s) for s in shapes]
     scale = 1.0 / (1.0 - p)
-    if device.type == "cpu":
+    if uses_kernels(device):
         arr = np.empty(sum(sizes), np.float32)
-        seed = int(torch.randint(0, 1 << 62, (1,)))
+        seed = int(torch.randint(0, 1 << 62, (1,), device="cpu"))
         K.dropout_mask(arr, seed, round(p * (1 << K.UNIFORM_BITS)), scale)
         buf = torch.from_numpy(arr)
     else:

@@ -13,13 +13,15 @@ storage (``param.data = ...``, a copy back from another device) is noticed by
 :meth:`FusedActorStep.refresh` from its ``data_ptr`` and the views are taken again.
 Parameters must be float32 on the CPU.
 
-Not bit-identical to :meth:`StackedActor.step`: the products are summed in another order
-than torch's GEMM (with fused multiply-adds), and ``exp``/``tanh`` are Cephes-style float32
-polynomials (~1 ulp), so the probabilities agree with torch's to a few 1e-7, about as close
-as either is to a float64 evaluation (tested to 1e-6). The draw uses the arithmetic of the
-former torch path (``numpy.cumsum`` of the float32 probabilities against a float64
-threshold), so an action can differ from it only when a uniform falls that close to a CDF
-boundary: none did in 100k draws on each of bp10, ovcA7 and ovcA11_N6.
+Not bit-identical to :meth:`StackedActor.step`: the products (:func:`~macmarl.networks.numerics.dense`)
+are summed in another order than torch's GEMM (with fused multiply-adds), and ``exp``, sigmoid,
+tanh and the lerp are the float32 functions of :mod:`macmarl.networks.numerics` (a few ulp), so
+the probabilities agree with torch's to a few 1e-7, about as close as either is to a float64
+evaluation (tested to 1e-6). The draw uses the arithmetic of the former torch path
+(``numpy.cumsum`` of the float32 probabilities against a float64 threshold), so an action can
+differ from it only when a uniform falls that close to a CDF boundary
+(``benchmarks/fused_actor.py`` counts such draws). A ready agent with no available action
+(an all-zero mask row) draws uniformly over all actions.
 """
 
 from __future__ import annotations
@@ -29,33 +31,10 @@ import torch
 from numba import njit
 
 from macmarl.networks.actor import StackedActor
+from macmarl.networks.numerics import dense, exp32, lerp, sigmoid, tanh
 
 F32 = np.float32
 _NEG_SLOPE = F32(0.01)  # torch.nn.functional.leaky_relu's default
-
-
-@njit(cache=True, fastmath={"contract"})
-def _dense(x, rows, w, b, out):
-    """``out[r] = b + x[r] @ w`` for ``r < rows``, four weight rows at a time (read once for all rows)."""
-    d_in, d_out = w.shape
-    for r in range(rows):
-        for j in range(d_out):
-            out[r, j] = b[j]
-    i4 = d_in - d_in % 4
-    for i in range(0, i4, 4):
-        w0, w1, w2, w3 = w[i], w[i + 1], w[i + 2], w[i + 3]
-        for r in range(rows):
-            o = out[r]
-            x0, x1, x2, x3 = x[r, i], x[r, i + 1], x[r, i + 2], x[r, i + 3]
-            for j in range(d_out):
-                o[j] += x0 * w0[j] + x1 * w1[j] + x2 * w2[j] + x3 * w3[j]
-    for i in range(i4, d_in):
-        wi = w[i]
-        for r in range(rows):
-            o = out[r]
-            xi = x[r, i]
-            for j in range(d_out):
-                o[j] += xi * wi[j]
 
 
 @njit(cache=True)
@@ -64,58 +43,6 @@ def _leaky_relu(y, rows):
         o = y[r]
         for j in range(o.shape[0]):
             o[j] = o[j] if o[j] > F32(0.0) else o[j] * _NEG_SLOPE
-
-
-@njit(cache=True)
-def _exp(x, out, bits):
-    """``out = exp(x)`` over float32 vectors (Cephes ``expf``, ~1 ulp), written to vectorise;
-    ``bits`` is int32 scratch of the same length. Arguments are clamped to [-87, 88]."""
-    for i in range(x.shape[0]):
-        v = min(max(x[i], F32(-87.0)), F32(88.0))
-        k = np.floor(v * F32(1.44269504088896341) + F32(0.5))
-        r = v - k * F32(0.693359375) - k * F32(-2.12194440e-4)
-        p = F32(1.9875691500e-4)
-        p = p * r + F32(1.3981999507e-3)
-        p = p * r + F32(8.3334519073e-3)
-        p = p * r + F32(4.1665795894e-2)
-        p = p * r + F32(1.6666665459e-1)
-        p = p * r + F32(5.0000001201e-1)
-        out[i] = p * r * r + r + F32(1.0)
-        bits[i] = (np.int32(k) + np.int32(127)) << np.int32(23)  # 2**k as float32 bits
-    scale = bits.view(np.float32)
-    for i in range(x.shape[0]):
-        out[i] *= scale[i]
-
-
-@njit(cache=True)
-def _sigmoid(x, out, tmp, bits):
-    n = x.shape[0]
-    for i in range(n):
-        tmp[i] = -x[i]
-    _exp(tmp[:n], out, bits[:n])
-    for i in range(x.shape[0]):
-        out[i] = F32(1.0) / (F32(1.0) + out[i])
-
-
-@njit(cache=True)
-def _tanh(x, out, tmp, bits):
-    """Cephes ``tanhf``: an odd polynomial below |x| = 0.625, ``1 - 2 / (exp(2|x|) + 1)`` above."""
-    n = x.shape[0]
-    for i in range(n):
-        tmp[i] = F32(2.0) * abs(x[i])
-    _exp(tmp[:n], out, bits[:n])
-    for i in range(x.shape[0]):
-        v = x[i]
-        big = F32(1.0) - F32(2.0) / (out[i] + F32(1.0))
-        big = big if v >= F32(0.0) else -big
-        z = v * v
-        p = F32(-5.70498872745e-3)
-        p = p * z + F32(2.06390887954e-2)
-        p = p * z - F32(5.37397155531e-2)
-        p = p * z + F32(1.33314422036e-1)
-        p = p * z - F32(3.33332819422e-1)
-        small = v + v * z * p
-        out[i] = small if abs(v) < F32(0.625) else big
 
 
 @njit(cache=True)
@@ -154,7 +81,6 @@ def fused_act(obs, time, ready, mask, u, eps, table, w1, b1, w2, b2, w_ih, b_ih,
     z = np.empty((B, A), np.float32)
     pre = np.empty(W, np.float32)
     act = np.empty(W, np.float32)
-    tmp = np.empty(W, np.float32)
     bits = np.empty(W, np.int32)
     cdf = np.empty(A, np.float32)
     keep = F32(1.0 - eps)
@@ -175,25 +101,23 @@ def fused_act(obs, time, ready, mask, u, eps, table, w1, b1, w2, b2, w_ih, b_ih,
                 x0[r, D + k] = table[time[b], k]
             for k in range(H):
                 hp[r, k] = h[n, b, k]
-        _dense(x0, R, w1[n], b1[n, 0], y1)
+        dense(x0, R, w1[n], b1[n, 0], y1)
         _leaky_relu(y1, R)
-        _dense(y1, R, w2[n], b2[n, 0], y2)
+        dense(y1, R, w2[n], b2[n, 0], y2)
         _leaky_relu(y2, R)
-        _dense(y2, R, w_ih[n], b_ih[n, 0], gi)
-        _dense(hp, R, w_hh[n], b_hh[n, 0], gh)
+        dense(y2, R, w_ih[n], b_ih[n, 0], gi)
+        dense(hp, R, w_hh[n], b_hh[n, 0], gh)
         for r in range(R):
             for k in range(2 * H):
-                pre[k] = gi[r, k] + gh[r, k]
-            _sigmoid(pre[: 2 * H], act[: 2 * H], tmp, bits)  # r | z gates
+                act[k] = gi[r, k] + gh[r, k]
+            sigmoid(act[: 2 * H], bits)  # r | z gates
             for k in range(H):
                 pre[2 * H + k] = gi[r, 2 * H + k] + act[k] * gh[r, 2 * H + k]
-            _tanh(pre[2 * H: 3 * H], act[2 * H: 3 * H], tmp, bits)
+            tanh(pre[2 * H: 3 * H], act[2 * H: 3 * H], bits)
             for k in range(H):
-                zg, ng, hk = act[H + k], act[2 * H + k], hp[r, k]
-                # torch.lerp(n, h, z), the same two-sided formula
-                hn[r, k] = ng + zg * (hk - ng) if abs(zg) < F32(0.5) else hk - (hk - ng) * (F32(1.0) - zg)
+                hn[r, k] = lerp(act[2 * H + k], hp[r, k], act[H + k])  # (1 - z) n + z h
                 h[n, rows[r], k] = hn[r, k]
-        _dense(hn, R, w3[n], b3[n, 0], y3)
+        dense(hn, R, w3[n], b3[n, 0], y3)
         _leaky_relu(y3, R)
         if has_ln:
             for r in range(R):
@@ -208,7 +132,7 @@ def fused_act(obs, time, ready, mask, u, eps, table, w1, b1, w2, b2, w_ih, b_ih,
                 rstd = 1.0 / np.sqrt(var + ln_eps)
                 for k in range(m1):
                     y3[r, k] = ln_b[n, 0, k] + F32((y3[r, k] - mean) * rstd) * ln_w[n, 0, k]
-        _dense(y3, R, wo[n], bo[n, 0], z)
+        dense(y3, R, wo[n], bo[n, 0], z)
         for r in range(R):
             b = rows[r]
             top = -np.inf
@@ -218,13 +142,13 @@ def fused_act(obs, time, ready, mask, u, eps, table, w1, b1, w2, b2, w_ih, b_ih,
                     n_avail += 1
                     top = max(top, z[r, a])
             p = probs[n, b]
-            if n_avail == 0:  # nothing available (a busy agent's row; its draw is discarded): uniform
+            if n_avail == 0:  # a ready agent whose core offers no action: uniform, so that the draw is defined
                 for a in range(A):
-                    p[a] = keep / F32(A)
+                    p[a] = F32(1.0) / F32(A)
             else:
                 for a in range(A):
-                    pre[a] = z[r, a] - top
-                _exp(pre[:A], act[:A], bits[:A])
+                    act[a] = z[r, a] - top
+                exp32(act[:A], bits)
                 total = 0.0
                 for a in range(A):
                     if has_mask and mask[b, n, a] == 0:

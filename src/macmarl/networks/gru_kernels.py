@@ -6,11 +6,13 @@ instead of ~20 tensor ops per time step. Sequences are *ragged*: sequence ``e`` 
 axis and starts from a zero state; rows covered by no sequence are left as the caller
 allocated them (zeros).
 
-Arithmetic: the recurrent products accumulate in the input dtype in a fixed order with
-fused multiply-adds (:func:`_add_vec_mat`; MKL's ``baddbmm`` blocks them differently, so
-results agree with the tensor-op unroll to float rounding, not bit for bit); sigmoid and
-tanh go through the vectorised float64 ``exp`` of :mod:`macmarl.networks.vmath`, so they
-are correctly rounded to float32 but for rare ties. Gates in PyTorch's order r, z, n.
+Arithmetic: everything elementwise and the recurrent products come from
+:mod:`macmarl.networks.numerics` and run in the input dtype (float32 data in float32, float64
+in float64): the products accumulate in a fixed order with fused multiply-adds
+(:func:`~macmarl.networks.numerics.add_vec_mat`; MKL's ``baddbmm`` blocks them differently, so
+results agree with the tensor-op unroll to float rounding, not bit for bit), sigmoid and tanh
+within a few ulp of the exact values, the lerp as ``torch.lerp``'s. Gates in PyTorch's order
+r, z, n.
 """
 
 from __future__ import annotations
@@ -18,26 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from macmarl.networks.vmath import exp_inplace
-
-
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
-def _add_vec_mat(x: np.ndarray, w: np.ndarray, acc: np.ndarray) -> None:
-    """``acc += x @ w`` for ``x [K]``, ``w [K, J]``: eight rows of ``w`` per pass over ``acc``, so that
-    the accumulator is read and written once per eight multiply-adds (fixed order: pairwise per block)."""
-    K = w.shape[0]
-    K8 = K - K % 8
-    for k in range(0, K8, 8):
-        x0, x1, x2, x3, x4, x5, x6, x7 = x[k], x[k + 1], x[k + 2], x[k + 3], x[k + 4], x[k + 5], x[k + 6], x[k + 7]
-        w0, w1, w2, w3, w4, w5, w6, w7 = w[k], w[k + 1], w[k + 2], w[k + 3], w[k + 4], w[k + 5], w[k + 6], w[k + 7]
-        for j in range(acc.shape[0]):
-            acc[j] += (((x0 * w0[j] + x1 * w1[j]) + (x2 * w2[j] + x3 * w3[j]))
-                       + ((x4 * w4[j] + x5 * w5[j]) + (x6 * w6[j] + x7 * w7[j])))
-    for k in range(K8, K):
-        xk = x[k]
-        wk = w[k]
-        for j in range(acc.shape[0]):
-            acc[j] += xk * wk[j]
+from macmarl.networks.numerics import add_vec_mat, lerp, sigmoid, tanh, work_bits
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
@@ -52,13 +35,11 @@ def gru_forward(gi: np.ndarray, w_hh: np.ndarray, b_hh: np.ndarray, start: np.nd
     """
     N, _, G = gi.shape
     H = G // 3
-    acc = np.empty(G, gi.dtype)
-    h_last = np.zeros(H, gi.dtype)  # a local copy of the previous state: the matmul loop then vectorises
-    gate = np.empty(G, gi.dtype)  # r | z | n of one row, rounded to the input dtype
-    y = np.empty(G, np.float64)
-    bits = np.empty(G, np.int64)
-    scale = bits.view(np.float64)
-    one = np.ones(1, gi.dtype)[0]  # a typed constant keeps the lerp in the input dtype
+    acc = np.empty(G, gi.dtype)  # h W_hh + b_hh of one row
+    h_last = np.zeros(H, gi.dtype)  # a local copy of the previous state: the product loop then vectorises
+    gate = np.empty(G, gi.dtype)  # r | z | n of one row
+    n_pre = np.empty(H, gi.dtype)
+    bits = work_bits(G, gi)
     for i in range(N):
         w = w_hh[i]
         b = b_hh[i]
@@ -68,28 +49,18 @@ def gru_forward(gi: np.ndarray, w_hh: np.ndarray, b_hh: np.ndarray, start: np.nd
             for t in range(length[i, e]):
                 row = s0 + t
                 g_in = gi[i, row]
-                for j in range(G):
-                    acc[j] = b[j]
+                acc[:] = b
                 if t > 0:
-                    _add_vec_mat(h_last, w, acc)
+                    add_vec_mat(h_last, w, acc)
                 for j in range(2 * H):
-                    y[j] = -(np.float64(g_in[j]) + np.float64(acc[j]))
-                exp_inplace(y[: 2 * H], bits, scale)
-                for j in range(2 * H):
-                    gate[j] = 1.0 / (1.0 + y[j])  # sigmoid
+                    gate[j] = g_in[j] + acc[j]
+                sigmoid(gate[: 2 * H], bits)
                 for j in range(H):
-                    gate[2 * H + j] = g_in[2 * H + j] + gate[j] * acc[2 * H + j]
-                    y[2 * H + j] = -2.0 * np.float64(gate[2 * H + j])
-                exp_inplace(y[2 * H:], bits, scale)
+                    n_pre[j] = g_in[2 * H + j] + gate[j] * acc[2 * H + j]
+                tanh(n_pre, gate[2 * H:], bits)
                 h_row = out[i, row]
                 for j in range(H):
-                    gate[2 * H + j] = (1.0 - y[2 * H + j]) / (1.0 + y[2 * H + j])  # tanh(x) from exp(-2x)
-                for j in range(H):
-                    n = gate[2 * H + j]
-                    z = gate[H + j]
-                    h = h_last[j]
-                    # torch.lerp(n, h, z), branch for branch
-                    h_row[j] = n + z * (h - n) if z < 0.5 else h - (h - n) * (one - z)
+                    h_row[j] = lerp(gate[2 * H + j], h_last[j], gate[H + j])  # (1 - z) n + z h
                 h_last[:] = h_row
                 if save:
                     rz[i, row] = gate[: 2 * H]
@@ -138,4 +109,4 @@ def gru_backward(d_out: np.ndarray, out: np.ndarray, rz: np.ndarray, n_gate: np.
                 d_gh[i, row] = dg
                 dgi_row[: 2 * H] = dg[: 2 * H]
                 if t > 0:
-                    _add_vec_mat(dg, wt, carry)
+                    add_vec_mat(dg, wt, carry)

@@ -16,6 +16,10 @@ Two backends, one recurrence:
   a padded time-major copy, with the gate derivatives of all steps computed at once in the
   backward pass (one multiply and one ``baddbmm`` per step).
 
+Both compute the recurrence in float32 (float64 inputs stay float64) whatever the input gates'
+dtype: under bf16 autocast the input gates arrive in bf16, the outputs leave in float32 and the
+gradients return in each input's dtype, on every device.
+
 They agree to float rounding (different summation orders); ``tests/test_gru_sequence.py``
 checks both against autograd through ``StackedGRU.step``.
 """
@@ -29,7 +33,7 @@ import torch
 from torch.autograd.function import once_differentiable
 
 from macmarl.networks import gru_kernels
-from macmarl.networks.kernel_arrays import as_dtype, kernel_array, torch_dtype
+from macmarl.networks.kernel_arrays import as_dtype, compute_dtype, kernel_array, torch_dtype, uses_kernels
 
 
 @dataclass
@@ -82,7 +86,7 @@ class Packing:
 
 def gru_unroll(gi: torch.Tensor, b_hh: torch.Tensor, w_hh: torch.Tensor, packing: Packing) -> torch.Tensor:
     """``gi [N, S, 3H]``, ``b_hh [N, 1, 3H]``, ``w_hh [N, H, 3H]`` -> ``[N, S, H]`` (see the module docstring)."""
-    fn = KernelUnroll if gi.device.type == "cpu" else TensorOpUnroll
+    fn = KernelUnroll if uses_kernels(gi.device) else TensorOpUnroll
     if torch.is_grad_enabled() and (gi.requires_grad or b_hh.requires_grad or w_hh.requires_grad):
         return fn.apply(gi, b_hh, w_hh, packing)
     with torch.no_grad():
@@ -106,15 +110,18 @@ class KernelUnroll(torch.autograd.Function):
         gh_n = np.empty((N, S, H), x.dtype) if save else rz
         gru_kernels.gru_forward(x, w, b, packing.start, packing.length, out, rz, n_gate, gh_n, save)
         if save:
-            # NumPy arrays on ctx instead of save_for_backward: nothing modifies them in place, and
-            # the backward reads them without a round trip through tensors
+            # NumPy arrays on ctx: the backward reads them without a round trip through tensors. ``w``
+            # may be a view of the parameter; saving w_hh makes autograd's version check raise when
+            # it is changed in place before the backward (as for any saved tensor)
             ctx.arrays, ctx.packing = (w, out, rz, n_gate, gh_n), packing
+            ctx.save_for_backward(w_hh)
             ctx.dtypes = (gi.dtype, b_hh.dtype, w_hh.dtype)
         return torch.from_numpy(out)
 
     @staticmethod
     @once_differentiable
     def backward(ctx, d_out: torch.Tensor):
+        _ = ctx.saved_tensors  # unpacking raises if w_hh was modified in place since the forward
         w, out, rz, n_gate, gh_n = ctx.arrays
         packing = ctx.packing
         N, S, H = out.shape
@@ -162,7 +169,7 @@ def _to_padded(x: torch.Tensor, pad: torch.Tensor) -> torch.Tensor:
 
 def _to_rows(x: torch.Tensor, unpad: torch.Tensor, n: int, rows: int) -> torch.Tensor:
     flat = x.reshape(-1, x.shape[-1])
-    return torch.cat([flat, flat.new_zeros(1, flat.shape[1])])[unpad].reshape(n, rows, -1)
+    return torch.cat([flat, flat.new_zeros(1, flat.shape[1])])[unpad].reshape(n, rows, flat.shape[1])
 
 
 class TensorOpUnroll(torch.autograd.Function):
@@ -173,14 +180,16 @@ class TensorOpUnroll(torch.autograd.Function):
     def forward(ctx, gi: torch.Tensor, b_hh: torch.Tensor, w_hh: torch.Tensor, packing: Packing) -> torch.Tensor:
         N, S, G = gi.shape
         pad, unpad = packing.pad_index(gi.device)
-        gi_t = _to_padded(gi.detach(), pad)
-        b, w = b_hh.detach().to(gi.dtype), w_hh.detach().to(gi.dtype)
-        if ctx is None:
-            return _to_rows(_steps(gi_t, b, w, False)[0], unpad, N, S)
-        out, rz, n, gh = _steps(gi_t, b, w, True)
-        ctx.packing, ctx.dtypes = packing, (gi.dtype, b_hh.dtype, w_hh.dtype)
-        ctx.save_for_backward(w, out, rz, n, gh)
-        return _to_rows(out, unpad, N, S)
+        dt = compute_dtype(gi.dtype)
+        with torch.autocast(gi.device.type, enabled=False):  # the recurrence stays float32 under bf16
+            gi_t = _to_padded(gi.detach().to(dt), pad)
+            b, w = b_hh.detach().to(dt), w_hh.detach().to(dt)
+            if ctx is None:
+                return _to_rows(_steps(gi_t, b, w, False)[0], unpad, N, S)
+            out, rz, n, gh = _steps(gi_t, b, w, True)
+            ctx.packing, ctx.dtypes = packing, (gi.dtype, b_hh.dtype, w_hh.dtype)
+            ctx.save_for_backward(w, out, rz, n, gh)
+            return _to_rows(out, unpad, N, S)
 
     @staticmethod
     @once_differentiable

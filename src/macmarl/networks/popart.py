@@ -25,7 +25,7 @@ class PopArt(nn.Module):
     def stats(self) -> tuple[torch.Tensor, torch.Tensor]:
         """``(mu, sigma)``; identity ``(0, 1)`` when PopArt is off."""
         if not self.enabled:
-            return torch.zeros((), dtype=torch.float64), torch.ones((), dtype=torch.float64)
+            return self.mu_run.new_zeros(()), self.mu_run.new_ones(())  # on the statistics' device
         w = self.debias.clamp(min=1e-5)
         mu, nu = self.mu_run / w, self.nu_run / w
         return mu, (nu - mu * mu).clamp(min=1e-2).sqrt()

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from macmarl.reporting.paper import PaperCurves, paper_key
-from macmarl.reporting.runs import Run
+from macmarl.reporting.runs import UNUSABLE_STATUSES, Run
 from macmarl.reporting.stats import natural_key
 
 CLAIM_ALGO = "acac"
@@ -81,7 +81,7 @@ def our_curves(runs: Iterable[Run]) -> dict[tuple[str, str], dict[int, tuple[np.
     for run in runs:
         if run.env is None or run.algo is None or run.seed is None or run.n_evals == 0:
             continue
-        if run.status in ("broken", "unidentified", "duplicate"):
+        if run.status in UNUSABLE_STATUSES:
             continue
         curves.setdefault(run.key, {})[int(run.seed)] = (run.timesteps, run.returns)
     return curves

@@ -14,7 +14,9 @@ silently. Every run gets one of these statuses:
 * ``no-status``: no ``status.json`` (died before the trainer started, or not a trainer run);
 * ``broken``: ``status.json`` or ``config.yaml`` is unreadable, or ``status`` is unknown;
 * ``unidentified``: env, algorithm or seed cannot be found in any of the files;
-* ``duplicate``: another run of the same (env, algorithm, seed) was used instead.
+* ``duplicate``: another run of the same (env, algorithm, seed) was used instead;
+* ``smoke``: an ``experiment=smoke`` run (a check of an install, not a result): skipped, and
+  named as skipped.
 """
 
 from __future__ import annotations
@@ -42,8 +44,9 @@ RETURN_MEAN = "eval/return_mean"
 DEFAULT_STALE_AFTER_S = 3600.0
 
 KNOWN_STATUSES = ("running", "finished", "failed", "interrupted")
-# Never used, not even with include_unfinished: no trustworthy identity or data.
-UNUSABLE_STATUSES = ("broken", "unidentified", "duplicate")
+SMOKE = "smoke"  # the experiment preset, and the status of its runs: checks of an install, never results
+# Never used, not even with include_unfinished: no trustworthy identity or data, or not a result.
+UNUSABLE_STATUSES = ("broken", "unidentified", "duplicate", SMOKE)
 
 
 @dataclass(frozen=True)
@@ -83,8 +86,13 @@ class Run:
 
     @property
     def stands_for_seed(self) -> bool:
-        """False for a run that belongs to no (env, algo, seed) cell: unidentified or superseded."""
-        return self.status not in ("unidentified", "duplicate")
+        """False for a run that belongs to no (env, algo, seed) cell: unidentified, superseded or smoke."""
+        return self.status not in ("unidentified", "duplicate", SMOKE)
+
+    @property
+    def skipped(self) -> bool:
+        """A smoke run: not a result, left out of every count and only named as skipped."""
+        return self.status == SMOKE
 
     @property
     def unfinished_with_curve(self) -> bool:
@@ -143,6 +151,7 @@ def _identity_from_config(config: dict[str, Any]) -> dict[str, Any]:
         "algo": _dig(config, "algo.name"),
         "seed": _dig(config, "seed"),
         "total_timesteps": _dig(config, "total_timesteps"),
+        "experiment": _dig(config, "experiment"),
     }
 
 
@@ -210,8 +219,9 @@ def _running_or_stale(path: Path, *, stale_after_s: float, now: float) -> tuple[
     return "running", f"still running, last update {idle_s / 60:.0f} min ago"
 
 
-def load_run(path: Path, sweep_dir: Path, *, stale_after_s: float, now: float) -> Run:
-    """Load one run directory (metrics, identity, status); CSV problems raise ValueError."""
+def load_run(path: Path, sweep_dir: Path, *, stale_after_s: float, now: float, include_smoke: bool = False) -> Run:
+    """Load one run directory (metrics, identity, status); CSV problems raise ValueError. A smoke run
+    gets the status ``smoke`` unless ``include_smoke`` (a check of the report itself on a smoke sweep)."""
     name = path.relative_to(sweep_dir).as_posix() if path != sweep_dir else path.name
     configs, config_problem = _read_config_identities(path)
     status, detail, status_identity = _read_status(path)
@@ -219,7 +229,7 @@ def load_run(path: Path, sweep_dir: Path, *, stale_after_s: float, now: float) -
         status, detail = "broken", config_problem
 
     # Identity: the trainer's resolved config first, then status.json, then Hydra's own copy.
-    identity: dict[str, Any] = {"env": None, "algo": None, "seed": None, "total_timesteps": None}
+    identity: dict[str, Any] = {"env": None, "algo": None, "seed": None, "total_timesteps": None, "experiment": None}
     for source in (configs.get("config", {}), status_identity, configs.get("hydra", {})):
         for key, value in source.items():
             if identity.get(key) is None and value is not None:
@@ -238,6 +248,8 @@ def load_run(path: Path, sweep_dir: Path, *, stale_after_s: float, now: float) -
         status, detail = "unidentified", f"no {', '.join(missing)} in config.yaml, status.json or .hydra/config.yaml"
     elif not isinstance(seed, int) or isinstance(seed, bool):
         status, detail, seed = "unidentified", f"seed {seed!r} is not an integer", None
+    if identity["experiment"] == SMOKE and not include_smoke:
+        status, detail = SMOKE, "experiment=smoke checks an install; its curve is not a result"
     total = identity["total_timesteps"]
     return Run(
         path=path,
@@ -257,7 +269,7 @@ def _mark_duplicates(runs: list[Run]) -> list[Run]:
     """Keep one run per (env, algo, seed): the finished one; two finished ones are an error."""
     by_identity: dict[tuple[str, str, int], list[int]] = {}
     for i, run in enumerate(runs):
-        if run.status != "unidentified":
+        if run.stands_for_seed:
             by_identity.setdefault((run.key[0], run.key[1], int(run.seed)), []).append(i)  # type: ignore[arg-type]
     result = list(runs)
     for (env, algo, seed), indices in by_identity.items():
@@ -283,8 +295,10 @@ def load_runs(
     *,
     stale_after_s: float = DEFAULT_STALE_AFTER_S,
     now: float | None = None,
+    include_smoke: bool = False,
 ) -> list[Run]:
-    """Every run below ``sweep_dir``, sorted by name; raises ValueError when there is none."""
+    """Every run below ``sweep_dir``, sorted by name (smoke runs as ``smoke`` unless ``include_smoke``);
+    raises ValueError when there is none."""
     sweep_dir = Path(sweep_dir)
     if not sweep_dir.is_dir():
         raise FileNotFoundError(f"sweep directory {sweep_dir} does not exist or is not a directory")
@@ -297,5 +311,5 @@ def load_runs(
             f"{', '.join(RUN_MARKERS)} or a .hydra/ folder)"
         )
     now = time.time() if now is None else now
-    runs = [load_run(p, sweep_dir, stale_after_s=stale_after_s, now=now) for p in paths]
+    runs = [load_run(p, sweep_dir, stale_after_s=stale_after_s, now=now, include_smoke=include_smoke) for p in paths]
     return _mark_duplicates(runs)

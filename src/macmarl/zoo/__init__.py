@@ -9,10 +9,12 @@
 
 Each entry is two package-data files in ``macmarl/zoo/data/``: ``<algo>_<env>.pt``, the actor
 weights with what rebuilds the actor (an actor file, :func:`macmarl.policy.actor_checkpoint`),
-and ``<algo>_<env>.json``: where it came from (the training run, its code version from
-``git describe``, the resolved config, the timesteps trained) and its evaluation (mean return
-with its standard error over fresh seeds, sampled actions at eps = 0, min/max, episodes
-solved). ``macmarl-eval --zoo acac/bp10`` evaluates or renders an entry.
+and ``<algo>_<env>.json``: where it came from (the training run, which of its checkpoints
+the weights are and at how many steps, the ``macmarl-train`` command that composes its resolved
+config, the code version the run recorded, the config itself) and its evaluation (every
+episode's return over fresh seeds, sampled actions at eps = 0, with mean, standard error,
+min/max and episodes solved; the tests replay it exactly). ``macmarl-eval --zoo acac/bp10``
+evaluates or renders an entry.
 
 Adding an entry is one command on a finished run directory (see :mod:`macmarl.zoo.build`)::
 

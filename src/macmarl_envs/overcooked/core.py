@@ -112,6 +112,23 @@ class OvercookedCore(VecEnvCore):
         """ASCII rows of the layout copy ``index``'s current episode started from."""
         return self._layouts[index].rows
 
+    # ------------------------------------------------------------------ running state (checkpoints)
+    def get_state(self) -> dict[str, Any]:
+        """The base state (kitchen arrays included), each copy's current layout rows and the
+        legacy draws' generator states."""
+        state = super().get_state()
+        state["layouts"] = [list(lay.rows) for lay in self._layouts]
+        state["legacy"] = [draws.get_state() for draws in self._legacy]
+        return state
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        super().set_state(state)
+        self._layouts = [parse_layout(rows, self.family) for rows in state["layouts"]]
+        self._legacy = []
+        for saved in state["legacy"]:
+            self._legacy.append(LegacyDraws(None))
+            self._legacy[-1].set_state(saved)
+
     # ------------------------------------------------------------------ VecEnvCore hooks
     def reset(self, seed: int | Sequence[int] | None = None, options: dict[str, Any] | None = None):
         if self.legacy_rand and (seed is not None or not self._legacy):

@@ -32,6 +32,13 @@ class LegacyDraws:
     def integers(self, low: int, high: int, size: int | None = None):
         return self._state.randint(low, high, size=size)
 
+    def get_state(self) -> tuple:
+        """The generator's state (a tuple of plain values and one array)."""
+        return self._state.get_state()
+
+    def set_state(self, state: tuple) -> None:
+        self._state.set_state(tuple(state))
+
 
 def ring_candidates(size: int, map_type: str) -> list[tuple[int, int]]:
     """Outer-ring cells an object may be placed on, sorted by (x, y)."""

@@ -17,7 +17,13 @@ _HINT = ("it is not a macmarl-contract env; wrap a micro-action env with "
 
 
 def check_parallel_env(env: Any, wrapper: str) -> None:
-    """Raise ``TypeError`` if ``env`` lacks the PettingZoo ``ParallelEnv`` methods a wrapper uses."""
+    """Raise ``TypeError`` if ``env`` is an AEC env, or lacks the PettingZoo ``ParallelEnv`` methods a
+    wrapper uses. An AEC env has every one of those attributes, so it is recognised by its class."""
+    from pettingzoo.utils.env import AECEnv
+
+    if isinstance(env, AECEnv):
+        raise TypeError(f"{wrapper} needs a PettingZoo ParallelEnv; {type(env).__name__} is an AEC env (one agent "
+                        "acts per step): convert it with pettingzoo.utils.aec_to_parallel(env) first")
     missing = [name for name in ("possible_agents", "reset", "step", "observation_space", "action_space")
                if not hasattr(env, name)]
     if missing:

@@ -65,7 +65,7 @@ def spread_macro_env(N: int = 3, max_cycles: int = 25, local_ratio: float = 0.5,
     try:
         from mpe2 import simple_spread_v4
     except ImportError as exc:  # an optional dependency
-        raise ImportError("spread_macro_env needs MPE2: pip install 'macmarl[mpe]'") from exc
+        raise ImportError("spread_macro_env needs MPE2: pip install -e '.[mpe]'") from exc
     env = simple_spread_v4.parallel_env(N=N, max_cycles=max_cycles, local_ratio=local_ratio,
                                         continuous_actions=False, **kwargs)
     return MacroActionWrapper(env, landmark_macro_actions(N))

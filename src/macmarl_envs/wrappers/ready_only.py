@@ -1,9 +1,12 @@
 """A ready-only view of a macmarl-contract ParallelEnv: only agents that must decide appear.
 
-Libraries such as RLlib and AgileRL treat an agent that is missing from the observation dict as
-inactive: they record no step for it and credit the rewards it missed to its next
-observation. :class:`ReadyOnlyParallelEnv` gives them that convention, so that they learn
-from one transition per macro-action instead of one per micro-step.
+RLlib treats an agent that is missing from the observation dict as inactive: it records no
+step for it and credits the rewards it missed to its next observation.
+:class:`ReadyOnlyParallelEnv` gives it that convention, so that it learns from one transition
+per macro-action instead of one per micro-step. AgileRL's on-policy loop does not: it still
+stores a (placeholder) row for every agent at every step, and the summed reward the view
+delivers lands on the placeholder row of the step where the agent is ready again (README,
+"Use with other libraries").
 
 * ``reset`` returns every agent (all are ready).
 * ``step`` returns observations, rewards and infos only for the agents whose macro-action
