@@ -28,7 +28,7 @@ SHIPPED = zoo.available()  # entries added later (python -m macmarl.zoo.build) a
 def test_the_zoo_ships_the_boxpushing_teams():
     assert set(BOXPUSHING) <= set(SHIPPED) and SHIPPED == sorted(SHIPPED)
     data = Path(zoo.__file__).parent / "data"
-    assert sum(p.stat().st_size for p in data.glob("*.pt")) < 400_000  # actor weights only
+    assert all(p.stat().st_size < 200_000 for p in data.glob("*.pt"))  # actor weights only (a checkpoint: MBs)
 
 
 @pytest.mark.parametrize("name", SHIPPED)

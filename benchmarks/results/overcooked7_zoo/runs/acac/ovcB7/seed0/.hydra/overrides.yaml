@@ -1,0 +1,9 @@
+- env=ovcB7
+- algo=acac
+- seed=0
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/overcooked7_zoo/runs/acac/ovcB7/seed0
+- overwrite=true
+- total_timesteps=6000000
