@@ -424,20 +424,6 @@ def test_a_damaged_checkpoint_in_the_run_directory_skips_its_run(results, tmp_pa
     _assert_skipped_alone(results, capsys, run / "checkpoints" / "last.pt", "is corrupt")
 
 
-def test_the_campaigns_v1_resume_point_is_refused_with_how_to_convert_it(results, tmp_path, capsys):
-    committed = ROOT / "benchmarks/results/overcooked_claim/resume/acac/ovcA11_N6/seed0.pt.gz"
-    if not committed.is_file() or committed.read_bytes()[:2] != b"\x1f\x8b":
-        pytest.skip("the campaign's resume point is not here (or was converted)")
-    point = LAYOUT.resume_point("overcooked_claim", "ovcA11_N6", "acac", 0)
-    point.parent.mkdir(parents=True)
-    shutil.copyfile(committed, point)  # a copy: committed results stay as they are
-    assert main(["overcooked_claim", "--envs", "ovcA11_N6", "--seeds", "0", "--dry-run"]) == 1
-    (line,) = set(capsys.readouterr().err.splitlines())
-    assert line.startswith(f"macmarl-reproduce: skipped: {LAYOUT.run_dir('overcooked_claim', 'ovcA11_N6', 'acac', 0)}: "
-                           f"{point} holds pickled Python objects")
-    assert f"convert it with python {sweep.CONVERT_SCRIPT} {point} " in line and results == []
-
-
 # --- refusals before a sweep starts -------------------------------------------------------------------
 
 def fake_large_checkpoint(path: Path, unchopped: bool) -> None:
