@@ -1,0 +1,9 @@
+- env=bp6
+- algo=acac
+- seed=18
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/escape_rates/runs/acac/bp6/seed18
+- overwrite=true
+- total_timesteps=200000

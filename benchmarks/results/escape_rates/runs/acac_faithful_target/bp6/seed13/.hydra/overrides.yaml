@@ -1,0 +1,9 @@
+- env=bp6
+- algo=acac_faithful_target
+- seed=13
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/escape_rates/runs/acac_faithful_target/bp6/seed13
+- overwrite=true
+- total_timesteps=200000

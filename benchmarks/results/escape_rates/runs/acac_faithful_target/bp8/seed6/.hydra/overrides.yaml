@@ -1,0 +1,9 @@
+- env=bp8
+- algo=acac_faithful_target
+- seed=6
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/escape_rates/runs/acac_faithful_target/bp8/seed6
+- overwrite=true
+- total_timesteps=200000

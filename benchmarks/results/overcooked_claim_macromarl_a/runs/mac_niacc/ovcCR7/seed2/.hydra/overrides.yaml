@@ -1,0 +1,13 @@
+- env=ovcCR7
+- algo=mac_niacc
+- seed=2
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/overcooked_claim_macromarl_a/runs/mac_niacc/ovcCR7/seed2
+- overwrite=true
+- total_timesteps=10000000
+- train.precision=fp32
+- train.n_env=4
+- train.train_freq=4
+- algo.c_target_update_freq=16
