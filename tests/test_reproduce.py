@@ -31,6 +31,7 @@ from train_toy_env import ToyMacroCore
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = Path("benchmarks") / "results"  # the default results directory, under the current directory
 LAYOUT = Layout(RESULTS)
+REAL_LAUNCH = sweep.launch  # the ``results`` fixture replaces it
 
 
 @pytest.fixture
@@ -243,6 +244,49 @@ def test_an_interrupted_run_stops_the_sweep(results, monkeypatch):
     assert code == sweep.INTERRUPTED and len(launched) == 1
     assert main(["boxpushing", "--envs", "bp6", "--algos", "acac", "--seeds", "0,1,2"]) == 0
     assert len(launched) == 1 + 3
+
+
+STOPPABLE_CHILD = """
+import signal, sys, time
+from pathlib import Path
+def stop(signum, frame):
+    Path(sys.argv[1]).write_text(signal.Signals(signum).name)
+    sys.exit(128 + signum)  # as the trainer exits after its checkpoint
+signal.signal(signal.SIGTERM, stop)
+Path(sys.argv[2]).write_text("running")
+time.sleep(60)
+"""
+
+
+def test_a_sigterm_to_the_sweep_reaches_its_runs_and_starts_nothing_more(results, tmp_path, monkeypatch):
+    """``kill SWEEP_PID`` (a background sweep ignores Ctrl-C): every running run gets the SIGTERM once,
+    checkpoints and stops; the sweep starts no further run and exits 130, its own handler undone."""
+    import signal
+    import threading
+    import time
+
+    got, running = tmp_path / "got", tmp_path / "running"
+    launched = []
+
+    def launch_stoppable_child(cmd, path, log, core):
+        launched.append(path)
+        return REAL_LAUNCH(["python", "-c", STOPPABLE_CHILD, str(got), str(running)], path, log, core)
+
+    def kill_the_sweep_once_its_run_runs():
+        deadline = time.monotonic() + 30
+        while not running.exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    monkeypatch.setattr(sweep, "launch", launch_stoppable_child)
+    before = signal.getsignal(signal.SIGTERM)
+    killer = threading.Thread(target=kill_the_sweep_once_its_run_runs)
+    killer.start()
+    code = main(["boxpushing", "--envs", "bp6", "--algos", "acac", "--seeds", "0,1,2", "--no-report"])
+    killer.join()
+    assert code == sweep.INTERRUPTED and len(launched) == 1
+    assert got.read_text() == "SIGTERM"
+    assert signal.getsignal(signal.SIGTERM) == before
 
 
 def test_the_sweep_writes_no_run_file_itself(tmp_path, monkeypatch, capsys):

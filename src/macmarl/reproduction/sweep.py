@@ -9,7 +9,10 @@ checkpoint or resume point is damaged (truncated, a Git LFS pointer) or of forma
 with a line naming the file (for v1: the script that converts it), and the other runs go on.
 
 Each run is a child process of the same Python interpreter (``python -m macmarl.train``), which
-imports the same ``macmarl`` as this process, in the current directory. The child writes its
+imports the same ``macmarl`` as this process, in the current directory. A SIGTERM to the sweep
+(``kill PID``, a scheduler's stop) is passed on to every running run, which checkpoints and stops;
+the sweep then saves their resume points and starts nothing more. Ctrl-C reaches the runs from
+the terminal itself. The child writes its
 own ``train.log`` (its one writer, once the trainer has accepted the start; a crash's traceback
 included); its console goes to the sweep's console, each line prefixed with the run.
 """
@@ -20,6 +23,7 @@ import json
 import os
 import queue
 import shlex
+import signal
 import subprocess
 import sys
 import tempfile
@@ -42,6 +46,42 @@ INTERRUPTED_CODES = (130, 143)
 START_FLAGS = ("run_dir=", "resume=", "overwrite=")  # what the sweep sets per run directory
 CONVERT_SCRIPT = "benchmarks/diagnostics/convert_checkpoints.py"  # format v1 checkpoints -> v2
 _print_lock = threading.Lock()
+
+
+class RunningRuns:
+    """The runs' processes that are alive, so that a stop asked of the sweep reaches each of them once."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._procs: set[subprocess.Popen] = set()
+        self.stopped_by: int | None = None
+
+    def reset(self) -> None:
+        with self._lock:
+            self.stopped_by = None
+
+    def add(self, proc: subprocess.Popen) -> None:
+        with self._lock:
+            self._procs.add(proc)
+            if self.stopped_by is not None:  # started while the stop was being handed out
+                proc.send_signal(self.stopped_by)
+
+    def discard(self, proc: subprocess.Popen) -> None:
+        with self._lock:
+            self._procs.discard(proc)
+
+    def stop_all(self, signum: int) -> None:
+        """Pass ``signum`` on to every running run (once per sweep: a second would stop them without a checkpoint)."""
+        with self._lock:
+            if self.stopped_by is not None:
+                return
+            self.stopped_by = signum
+            for proc in self._procs:
+                if proc.poll() is None:
+                    proc.send_signal(signum)
+
+
+RUNNING = RunningRuns()
 
 
 def train_command(env: str, algo: str, seed: int, path: Path, state: str, extra: list[str]) -> list[str]:
@@ -244,9 +284,13 @@ def launch(cmd: list[str], path: Path, log: Path, core: int | None) -> tuple[int
     with subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=child_env(), text=True,
                           errors="replace") as proc:
         assert proc.stdout is not None
-        for line in proc.stdout:
-            say(f"[{label}] {line}")
-        rc = proc.wait()
+        RUNNING.add(proc)
+        try:
+            for line in proc.stdout:
+                say(f"[{label}] {line}")
+            rc = proc.wait()
+        finally:
+            RUNNING.discard(proc)
     wall = time.perf_counter() - start
     with open(log, "a") as f:  # one appended line per run
         f.write(json.dumps({"cmd": shlex.join(cmd), "rc": rc, "wall_s": round(wall, 1), "code": code,
@@ -269,7 +313,8 @@ def run_sweep(layout: Layout, name: str, todo: list[Todo], jobs: int, cores_arg:
     for core in cores:  # one core per concurrent run
         free_cores.put(core)
 
-    stopping = threading.Event()  # Ctrl-C: the runs checkpoint and stop, and no new one starts
+    stopping = threading.Event()  # Ctrl-C or SIGTERM: the runs checkpoint and stop, and no new one starts
+    RUNNING.reset()
 
     def work(item: Todo) -> int:
         core = free_cores.get()
@@ -288,6 +333,26 @@ def run_sweep(layout: Layout, name: str, todo: list[Todo], jobs: int, cores_arg:
             say(done)
         return rc
 
+    def on_sigterm(signum: int, frame: Any) -> None:
+        stopping.set()
+        say("SIGTERM: passing it on to the running runs, which checkpoint and stop; run the same command to resume")
+        RUNNING.stop_all(signum)
+
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, on_sigterm)
+    try:
+        codes = _run_all(todo, work, jobs, stopping)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+        RUNNING.reset()
+    if stopping.is_set():
+        return INTERRUPTED
+    return 1 if any(rc != 0 for rc in codes) else 0
+
+
+def _run_all(todo: list[Todo], work: Any, jobs: int, stopping: threading.Event) -> list[int]:
     with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
         futures = [pool.submit(work, item) for item in todo]
         try:
@@ -296,6 +361,4 @@ def run_sweep(layout: Layout, name: str, todo: list[Todo], jobs: int, cores_arg:
             stopping.set()
             say("interrupted: waiting for the running runs to checkpoint; run the same command to resume")
             codes = [f.result() for f in futures]
-    if stopping.is_set():
-        return INTERRUPTED
-    return 1 if any(rc != 0 for rc in codes) else 0
+    return codes
