@@ -26,7 +26,9 @@ from pettingzoo.utils.conversions import parallel_to_aec
 import macmarl_envs
 from env_helpers import parallel_actions
 
-ENV_NAMES = macmarl_envs.list_envs()
+# The native cores; the wrapped MPE env (``mpe_spread3``, an optional extra) has its own tests in
+# test_integrations_mpe.py.
+ENV_NAMES = macmarl_envs.list_envs("boxpushing") + macmarl_envs.list_envs("overcooked")
 INFO_KEYS = {"macro_ready", "cur_macro", "action_mask"}
 
 pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
@@ -39,6 +41,17 @@ def name(request) -> str:
 
 def test_boxpushing_names_are_registered():
     assert {"bp6", "bp8", "bp10", "bp6_micro", "bp8_micro", "bp10_micro"} <= set(ENV_NAMES)
+
+
+def test_every_env_that_macmarl_train_takes_is_listed():
+    """``env=NAME`` presets (without a leading ``_``) and the registry name the same envs."""
+    from importlib.resources import files
+
+    presets = {p.name[:-5] for p in (files("macmarl.conf") / "env").iterdir()
+               if p.name.endswith(".yaml") and not p.name.startswith("_")}
+    assert presets == set(macmarl_envs.list_envs())
+    assert macmarl_envs.list_envs("mpe") == ["mpe_spread3"]
+    assert set(macmarl_envs.list_envs()) == set(ENV_NAMES) | {"mpe_spread3"}
 
 
 def test_parallel_api(name: str):

@@ -76,3 +76,14 @@ def test_macmarl_train_reaches_the_wrapped_env_by_its_config_name(tmp_path):
                           "train.eval_num_epi=2"])
     res = run_training(cfg, tmp_path / "run")  # no make_core: env.entry_point builds the adapter's core
     assert res.iterations == 2 and res.env_steps == 2 * 2 * 25  # two copies, one 25-step episode each
+
+
+def test_the_registry_makes_the_wrapped_env_by_name():
+    import macmarl_envs
+
+    env = macmarl_envs.make("mpe_spread3")
+    _, infos = env.reset(seed=0)
+    assert infos["agent_0"]["macro_ready"] and len(infos["agent_0"]["action_mask"]) == 4  # goto_0..2, stay
+    core = macmarl_envs.make_vec("mpe_spread3", num_envs=2)
+    obs, ready = core.reset(seed=0)
+    assert obs.shape == (2, 3, core.obs_dim) and ready.all()

@@ -15,7 +15,9 @@ import pytest
 import macmarl_envs
 from env_helpers import assert_core_matches_parallel, random_valid_actions
 
-ENV_NAMES = macmarl_envs.list_envs()
+# The native cores; the wrapped MPE env (``mpe_spread3``, an optional extra) has its own tests in
+# test_integrations_mpe.py.
+ENV_NAMES = macmarl_envs.list_envs("boxpushing") + macmarl_envs.list_envs("overcooked")
 MAX_CYCLES = 25
 
 

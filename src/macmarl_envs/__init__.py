@@ -11,12 +11,8 @@ from macmarl_envs.registry import EnvEntry, get_entry, list_envs, make, make_vec
 
 # Env families register their names on import.
 from macmarl_envs import boxpushing as _boxpushing  # noqa: E402,F401
-
-try:  # Overcooked is built in its own module; absent until it lands.
-    from macmarl_envs import overcooked as _overcooked  # noqa: F401
-except ModuleNotFoundError as exc:  # pragma: no cover - removed once overcooked exists
-    if exc.name != "macmarl_envs.overcooked":
-        raise
+from macmarl_envs import overcooked as _overcooked  # noqa: E402,F401
+from macmarl_envs.wrappers import mpe as _mpe  # noqa: E402,F401  (MPE2 is imported only when the env is made)
 
 __all__ = [
     "EnvEntry",

@@ -58,9 +58,9 @@ def get_entry(name: str) -> EnvEntry:
     return _REGISTRY[name]
 
 
-def list_envs() -> list[str]:
-    """Every registered env name, in registration order."""
-    return list(_REGISTRY)
+def list_envs(family: str | None = None) -> list[str]:
+    """Every registered env name (of ``family``: ``"boxpushing"``, ``"overcooked"``, ``"mpe"``), in registration order."""
+    return [name for name, entry in _REGISTRY.items() if family is None or entry.family == family]
 
 
 def make(name: str, **kwargs: Any):

@@ -1,4 +1,4 @@
-"""MPE2's ``simple_spread`` with "go to landmark k" macro-actions (needs ``pip install mpe2``).
+"""MPE2's ``simple_spread`` with "go to landmark k" macro-actions, registered as ``mpe_spread3`` (needs ``pip install mpe2``).
 
 The demonstration of :class:`~macmarl_envs.wrappers.macro_action.MacroActionWrapper` on an env
 written elsewhere. In ``simple_spread_v4`` (discrete actions: 0 no-op, 1 -x, 2 +x, 3 -y,
@@ -69,3 +69,22 @@ def spread_macro_env(N: int = 3, max_cycles: int = 25, local_ratio: float = 0.5,
     env = simple_spread_v4.parallel_env(N=N, max_cycles=max_cycles, local_ratio=local_ratio,
                                         continuous_actions=False, **kwargs)
     return MacroActionWrapper(env, landmark_macro_actions(N))
+
+
+def spread_macro_core(num_envs: int = 1, max_cycles: int = 25, autoreset: bool = True, **kwargs: Any):
+    """``num_envs`` copies of :func:`spread_macro_env` as one batched core (what ``make_vec`` returns)."""
+    from macmarl_envs.adapter import ParallelEnvCore
+
+    return ParallelEnvCore(partial(spread_macro_env, max_cycles=max_cycles, **kwargs), num_envs,
+                           max_cycles=max_cycles, autoreset=autoreset)
+
+
+def _register() -> None:
+    from macmarl_envs.registry import EnvEntry, register_env
+
+    register_env(EnvEntry(name="mpe_spread3", vec_factory=spread_macro_core, parallel_factory=spread_macro_env,
+                          kwargs={"N": 3}, max_cycles=25, family="mpe",
+                          description="MPE2 simple_spread, 3 agents, landmark macro-actions (needs the [mpe] extra)"))
+
+
+_register()
