@@ -32,12 +32,11 @@ import numpy as np
 import torch
 
 from macmarl.atomic import atomic_write
-from macmarl.rundir import RunRefused
+from macmarl.rundir import CONVERT_SCRIPT, RunRefused
 
 FORMAT = "macmarl-checkpoint-v2"
 V1 = "macmarl-checkpoint-v1"  # env cores pickled as objects; actor files of v1 hold only tensors and values
 NDARRAY = "__ndarray__"  # {NDARRAY: tensor} stands for a NumPy array in a file
-CONVERT_SCRIPT = "benchmarks/diagnostics/convert_checkpoints.py"  # v1 files -> v2, in a checkout
 TRUST_HINT = "pass trust=True (macmarl-eval --trust-file) only if you trust where the file came from"
 
 # Keys (or key prefixes) a resumed run may set differently: the budget, logging, how often to

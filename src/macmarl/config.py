@@ -20,6 +20,7 @@ from enum import Enum
 from typing import Any, Optional, get_type_hints
 
 from hydra.core.config_store import ConfigStore
+from omegaconf import DictConfig, OmegaConf
 
 
 class Collection(str, Enum):
@@ -231,3 +232,8 @@ def register_configs() -> None:
     """Register the schemas (idempotent)."""
     cs = ConfigStore.instance()
     cs.store(name="experiment_schema", node=ExperimentConfig)
+
+
+def plain_config(cfg: DictConfig) -> dict[str, Any]:
+    """``cfg`` resolved into plain dicts, lists and values (enums as their names), as checkpoints store it."""
+    return OmegaConf.to_container(cfg, resolve=True, enum_to_str=True)

@@ -38,6 +38,7 @@ except ImportError:  # pragma: no cover - not POSIX: runs are not locked
 
 RUN_FILES = ("metrics.csv", "status.json", "checkpoints", "config.yaml", ".hydra", "train.log")
 CHECKPOINT = Path("checkpoints") / "last.pt"
+CONVERT_SCRIPT = "benchmarks/diagnostics/convert_checkpoints.py"  # format v1 checkpoints -> v2, in a checkout
 LOCK_FILE = "run.lock"
 
 RunState = Literal["finished", "resumable", "fresh"]

@@ -27,7 +27,7 @@ from macmarl.atomic import atomic_write
 from macmarl.buffer import build_batch
 from macmarl.checkpoint import (CheckpointError, config_differences, load_file, read_checkpoint, save_checkpoint,
                                 saved_config)
-from macmarl.config import ExperimentConfig, validate_config
+from macmarl.config import ExperimentConfig, plain_config, validate_config
 from macmarl.interrupt import StopOnSignal, TrainingInterrupted
 from macmarl.metrics import METRIC_COLUMNS, MetricsCSV, Progress, WandbLogger, read_history, read_metrics, write_status
 from macmarl.policy import actor_checkpoint
@@ -56,11 +56,6 @@ def linear_schedule(x: float, start: float, end: float, over: float) -> float:
 
 def _value(x: Any) -> Any:
     return getattr(x, "value", x)
-
-
-def plain_config(cfg: DictConfig) -> dict[str, Any]:
-    """``cfg`` resolved into plain dicts, lists and values (enums as their names), as checkpoints store it."""
-    return OmegaConf.to_container(cfg, resolve=True, enum_to_str=True)
 
 
 def default_core_factory(cfg: DictConfig) -> Callable[[int], VecEnvCore]:
@@ -102,8 +97,8 @@ def _checkpoint_meta(cfg: DictConfig, core: VecEnvCore) -> dict[str, Any]:
     return {
         "env": cfg.env.name, "algo": cfg.algo.name, "seed": int(cfg.seed),
         "n_agents": core.n_agents, "obs_dim": core.obs_dim, "n_actions": core.n_actions,
-        "algo_config": OmegaConf.to_container(cfg.algo, resolve=True, enum_to_str=True),
-        "env_config": OmegaConf.to_container(cfg.env, resolve=True, enum_to_str=True),
+        "algo_config": plain_config(cfg.algo),
+        "env_config": plain_config(cfg.env),
         "train_shape": {k: _value(cfg.train[k]) for k in ("n_env", "train_freq", "collection", "eval_freq",
                                                            "eval_num_epi")},
     }

@@ -17,21 +17,22 @@ from types import SimpleNamespace
 from typing import Any
 
 import torch
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from macmarl.algorithms.components import CRITICS, LOSSES, RETURN_TARGETS, lookup
 from macmarl.algorithms.flat_adam import FlatAdam, flatten_parameters
 from macmarl.algorithms.precision import autocast, check_precision, resolve_device
 from macmarl.buffer import Batch
+from macmarl.config import plain_config
 from macmarl.networks.actor import ActorInputs, StackedActor, mixed_log_probs
 from macmarl.networks.kernel_arrays import uses_kernels
 
 
-def plain_config(cfg: Any) -> Any:
-    """A plain-attribute copy of an ``algo`` DictConfig: OmegaConf attribute access costs ~80 us,
-    and the update reads the config hundreds of times per iteration."""
+def attribute_config(cfg: Any) -> Any:
+    """An ``algo`` DictConfig as plain attributes (:func:`macmarl.config.plain_config` in a namespace):
+    OmegaConf attribute access costs ~80 us, and the update reads the config hundreds of times per iteration."""
     if isinstance(cfg, DictConfig):
-        return SimpleNamespace(**OmegaConf.to_container(cfg, resolve=True))
+        return SimpleNamespace(**plain_config(cfg))
     return cfg
 
 
@@ -72,7 +73,7 @@ class ActorCriticLearner:
 
     def __init__(self, cfg: Any, n_agents: int, obs_dim: int, n_actions: int, max_len: int, gamma: float,
                  precision: str = "fp32", device: str = "cpu"):
-        cfg = plain_config(cfg)
+        cfg = attribute_config(cfg)
         if cfg.n_minibatch != 1:
             raise ValueError(f"algo.n_minibatch={cfg.n_minibatch}: only full-batch updates (1) are implemented")
         if cfg.n_epochs < 1:

@@ -39,12 +39,11 @@ from macmarl.provenance import code_version, machine_info, package_source
 from macmarl.reproduction.experiments import Experiment
 from macmarl.reproduction.layout import Layout
 from macmarl.reproduction.resume_points import ResumePointError, save_resume_point, unpack_resume_point
-from macmarl.rundir import CHECKPOINT, lock_holder, recorded_curve, run_state
+from macmarl.rundir import CHECKPOINT, CONVERT_SCRIPT, lock_holder, recorded_curve, run_state
 
 INTERRUPTED = 130  # a run stopped by Ctrl-C exits 130 (SIGTERM: 143) after writing its checkpoint
 INTERRUPTED_CODES = (130, 143)
 START_FLAGS = ("run_dir=", "resume=", "overwrite=")  # what the sweep sets per run directory
-CONVERT_SCRIPT = "benchmarks/diagnostics/convert_checkpoints.py"  # format v1 checkpoints -> v2
 _print_lock = threading.Lock()
 
 
@@ -115,9 +114,8 @@ def compose_problem(overrides: list[str]) -> tuple[dict[str, Any] | None, str | 
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
-    from macmarl.config import validate_config
+    from macmarl.config import plain_config, validate_config
     from macmarl.train import compose_config, composition_problem
-    from macmarl.trainer import plain_config
 
     try:
         cfg = compose_config(overrides)
