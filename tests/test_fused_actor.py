@@ -169,8 +169,8 @@ def test_runner_trajectories_equal_the_torch_path(env):
 
 @pytest.mark.parametrize("eps", [0.0, 0.3, 1.0])
 def test_a_ready_agent_without_available_actions_draws_uniformly(eps):
-    """The no-available-action branch: its probabilities are uniform and sum to 1 at every eps
-    (the torch mixture would give ``1 - eps`` in all), so the draw stays defined; other rows are unaffected."""
+    """The no-available-action branch: its probabilities are uniform and sum to 1 at every eps, so the
+    draw stays defined, as the torch reference (``mixed_probs``) gives them; other rows are unaffected."""
     rng = np.random.default_rng(3)
     N, B, A, D, H = 2, 64, 5, 4, 6
     actor = _perturbed_actor(N, D, A, (8, 8), H, 30, 4)
@@ -189,8 +189,8 @@ def test_a_ready_agent_without_available_actions_draws_uniformly(eps):
     assert np.all((actions[:, 0] >= 0) & (actions[:, 0] < A)) and len(set(actions[:, 0].tolist())) == A
     np.testing.assert_allclose(fused.probs[1].sum(-1), 1.0, rtol=1e-6)
     probs, _, actions_ref = _torch_reference(actor, obs, time, ready, mask, np.zeros((N, B, H), np.float32), u, eps)
-    np.testing.assert_allclose(fused.probs[1], probs[1], atol=1e-6, rtol=0)
-    np.testing.assert_array_equal(actions[:, 1], actions_ref[:, 1])
+    np.testing.assert_allclose(fused.probs, probs, atol=1e-6, rtol=0)
+    np.testing.assert_array_equal(actions, actions_ref)
 
 
 def test_the_draw_comparison_script_compares_every_ready_draw(capsys):

@@ -44,10 +44,17 @@ def mixed_log_probs(logits: torch.Tensor, eps: float, mask: torch.Tensor | None 
 
 
 def mixed_probs(logits: torch.Tensor, eps: float, mask: torch.Tensor | None = None) -> torch.Tensor:
-    """``(1 - eps) softmax(z) + eps / |A_avail|``: the probabilities of :func:`mixed_log_probs`, for sampling."""
+    """``(1 - eps) softmax(z) + eps / |A_avail|``: the probabilities of :func:`mixed_log_probs`.
+
+    The torch reference of what the fused actor (:mod:`macmarl.networks.fused_actor`) samples from,
+    which tests and ``benchmarks/fused_actor.py`` check it against; a row with no available action
+    is uniform over all actions, as the kernel draws it.
+    """
     if mask is None:
         return torch.softmax(logits, dim=-1).mul_(1.0 - eps).add_(eps / logits.shape[-1])
-    return mixed_log_probs(logits, eps, mask).exp()
+    probs = mixed_log_probs(logits, eps, mask).exp()
+    none = ~mask.any(-1, keepdim=True)
+    return torch.where(none, 1.0 / logits.shape[-1], probs) if bool(none.any()) else probs
 
 
 class StackedActor(nn.Module):
