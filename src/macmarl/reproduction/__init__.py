@@ -4,8 +4,9 @@ Each experiment is a grid of (env, algorithm, seed) runs of ``macmarl-train expe
 (``--list`` names them). Runs live in ``<results>/<experiment>/runs/<algo>/<env>/seed<k>/``
 (``--results DIR``, default ``benchmarks/results`` under the current directory); a finished run
 is skipped, an interrupted one resumes from its checkpoint, so the same command can be re-run
-to add seeds or to continue after a crash. Ctrl-C stops every running run at the end of its
-iteration with a checkpoint and starts no new one. After the runs, ``macmarl-report``
+to add seeds or to continue after a crash. Ctrl-C (or ``kill PID``, SIGTERM, which a background sweep
+passes on to its runs) stops every running run at the end of its iteration with a checkpoint,
+saves its resume point and starts no new one. After the runs, ``macmarl-report``
 aggregates the directory with the paper's curves and final returns (``--reference DIR``,
 default the checkout's ``benchmarks/reference/``) into ``<results>/<experiment>/report/``.
 Every command and the machine are recorded beside the results (``commands.jsonl``,
