@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import logging
+import os
 import re
 import sys
 import time
@@ -63,25 +64,50 @@ def read_history(path: Path, keep_rows: int) -> list[dict[str, str]]:
 
 
 class MetricsCSV:
-    """Writes ``metrics.csv`` anew with the rows of ``history`` (see :func:`read_history`), then appends."""
+    """Writes ``metrics.csv`` anew with the rows of ``history`` (see :func:`read_history`), then appends.
+
+    Every row is also kept in memory, so a file replaced or removed under the running run (``git
+    stash`` or ``git checkout`` of a tracked results directory, a sync tool) is written again whole,
+    with every row, at the next append, instead of the rows going on into the unlinked old file.
+    """
 
     def __init__(self, path: Path, history: Sequence[dict[str, str]] = ()):
         self.path = path
-        self.rows = len(history)
-        with atomic_open(path, "w", newline="") as f:
+        self._rows: list[dict[str, Any]] = [dict(row) for row in history]
+        self._open_anew()
+
+    @property
+    def rows(self) -> int:
+        return len(self._rows)
+
+    def _open_anew(self) -> None:
+        with atomic_open(self.path, "w", newline="") as f:
             writer = csv.DictWriter(f, fieldnames=METRIC_COLUMNS, restval="")
             writer.writeheader()
-            writer.writerows(history)
-        self._file = open(path, "a", newline="")
-        self._writer = csv.DictWriter(self._file, fieldnames=METRIC_COLUMNS)
+            writer.writerows(self._rows)
+        self._file = open(self.path, "a", newline="")
+        self._writer = csv.DictWriter(self._file, fieldnames=METRIC_COLUMNS, restval="")
+
+    def _still_ours(self) -> bool:
+        """Whether ``path`` is still the file this writer appends to, with nothing cut from it."""
+        try:
+            on_disk = os.stat(self.path)
+        except FileNotFoundError:
+            return False
+        mine = os.fstat(self._file.fileno())
+        return (on_disk.st_dev, on_disk.st_ino) == (mine.st_dev, mine.st_ino) and on_disk.st_size == self._file.tell()
 
     def append(self, row: dict[str, Any]) -> None:
         missing = set(METRIC_COLUMNS) - set(row)
         if missing:
             raise ValueError(f"metrics row lacks columns {sorted(missing)}")
-        self._writer.writerow({k: row[k] for k in METRIC_COLUMNS})
-        self._file.flush()
-        self.rows += 1
+        self._rows.append({k: row[k] for k in METRIC_COLUMNS})
+        if self._still_ours():
+            self._writer.writerow(self._rows[-1])
+            self._file.flush()
+        else:
+            self._file.close()
+            self._open_anew()
 
     def close(self) -> None:
         self._file.close()

@@ -30,6 +30,7 @@ Ctrl-C (or SIGTERM) stops a run at the end of its current iteration with a check
 from __future__ import annotations
 
 import logging
+import logging.handlers
 import os
 import sys
 from pathlib import Path
@@ -250,13 +251,15 @@ def _announcing_compilation(cfg: DictConfig, make_core: Callable[[int], Any] | N
 
 class RunLog:
     """``train.log`` in a run directory: the ``macmarl`` log lines of the run, opened once the trainer
-    has accepted the start (the ``on_start`` of :func:`~macmarl.trainer.run_training`)."""
+    has accepted the start (the ``on_start`` of :func:`~macmarl.trainer.run_training`). The file is
+    opened again when it is replaced or removed under the run (``git stash`` of a tracked results
+    directory), so later lines land in the file at that path, not in an unlinked one."""
 
     def __init__(self) -> None:
         self.handler: logging.Handler | None = None
 
     def __call__(self, run_dir: Path) -> None:
-        self.handler = logging.FileHandler(run_dir / "train.log")
+        self.handler = logging.handlers.WatchedFileHandler(run_dir / "train.log")
         self.handler.setFormatter(logging.Formatter(LOG_FORMAT))
         logging.getLogger().addHandler(self.handler)
 
