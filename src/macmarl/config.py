@@ -91,6 +91,9 @@ class AlgoConfig:
     time_emb_actor: bool = True
     time_emb_dim: int = 2
     use_actor_ln: bool = True
+    # Xavier gain of the actor's output layer: 1.0 as in the reference; a small one (0.01, beyond the paper)
+    # starts every agent near the uniform policy instead of a seed-dependent bias (acac_uniform_init).
+    actor_out_gain: float = 1.0
     use_attention: bool = True
     n_heads: int = 2
     attn_dropout: float = 0.1
@@ -219,6 +222,9 @@ def validate_config(cfg: Any) -> None:
     for key, allowed in (("precision", PRECISIONS), ("device", DEVICES)):
         if cfg.train[key] not in allowed:
             raise ConfigError(f"train.{key}={cfg.train[key]!r} must be one of {', '.join(allowed)}")
+    if not float(cfg.algo.get("actor_out_gain", 1.0)) > 0:
+        raise ConfigError(f"algo.actor_out_gain={cfg.algo.actor_out_gain} must be positive (the Xavier gain of the "
+                          "actor's output layer)")
     period, every = int(cfg.algo.c_target_update_freq), int(cfg.train.train_freq)
     if every <= 0:
         raise ConfigError(f"train.train_freq={every} must be positive")

@@ -85,7 +85,7 @@ class ActorCriticLearner:
         self.cfg, self.gamma, self.precision = cfg, gamma, precision
         self.actor = StackedActor(n_agents, obs_dim, n_actions, tuple(cfg.actor_mlp), cfg.actor_rnn, max_len,
                                   time_emb=cfg.time_emb_actor, time_emb_dim=cfg.time_emb_dim,
-                                  layer_norm=cfg.use_actor_ln)
+                                  layer_norm=cfg.use_actor_ln, out_gain=cfg.actor_out_gain)
         shared = trains_collection_actor(self.device)
         self.train_actor = self.actor if shared else copy.deepcopy(self.actor).to(self.device)
         self.critic = lookup(CRITICS, cfg.critic, "algo.critic")(cfg, n_agents, obs_dim, max_len).to(self.device)

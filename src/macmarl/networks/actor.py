@@ -61,7 +61,8 @@ class StackedActor(nn.Module):
     """``N`` actors with stacked weights; ``step`` for collection, ``prepare`` + ``packed_logits`` for training."""
 
     def __init__(self, n_agents: int, obs_dim: int, n_actions: int, mlp: tuple[int, int], rnn: int,
-                 max_len: int, time_emb: bool = True, time_emb_dim: int = 2, layer_norm: bool = True):
+                 max_len: int, time_emb: bool = True, time_emb_dim: int = 2, layer_norm: bool = True,
+                 out_gain: float = 1.0):
         super().__init__()
         m0, m1 = int(mlp[0]), int(mlp[1])
         self.n_agents, self.n_actions, self.hidden = n_agents, n_actions, rnn
@@ -70,7 +71,7 @@ class StackedActor(nn.Module):
         self.encoder = StackedEncoder(n_agents, d_in, m0, rnn)
         self.fc3 = StackedLinear(n_agents, rnn, m1, LEAKY_GAIN)
         self.norm = StackedLayerNorm(n_agents, m1) if layer_norm else None
-        self.out = StackedLinear(n_agents, m1, n_actions, 1.0)
+        self.out = StackedLinear(n_agents, m1, n_actions, out_gain)
 
     def _inputs(self, obs: torch.Tensor, time: torch.Tensor, checked: bool = True) -> torch.Tensor:
         if self.time_emb is None:

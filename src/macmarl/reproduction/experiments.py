@@ -119,9 +119,9 @@ EXPERIMENTS = {
         ),
         Experiment(
             "escape_variant",
-            "Issue 26 item 3, beyond the paper: acac_softmax_ent (entropy bonus on the actor's own softmax) on "
-            "BoxPushing, 20 seeds at 200K steps (screen: --envs bp10 --tag ...)",
-            ((BP, ("acac_softmax_ent",)),),
+            "Issue 26 item 3, beyond the paper: acac_softmax_ent (entropy bonus on the actor's own softmax) and "
+            "acac_uniform_init (actors start uniform) on BoxPushing, 20 seeds at 200K steps (screen: --envs bp10)",
+            ((BP, ("acac_softmax_ent", "acac_uniform_init")),),
             seeds=tuple(range(20)),
             overrides=("total_timesteps=200000",),
         ),
