@@ -22,6 +22,7 @@ algo:
   c_lr: 0.0003
   grad_clip_norm: 0.0
   ent_coef: 0.0
+  entropy_of: mixture
   c_target_update_freq: 32
   eps_start: 1.0
   eps_end: 0.05
@@ -68,5 +69,5 @@ experiment: paper
 seed: 1
 total_timesteps: 10000000
 run_dir: benchmarks/results/overcooked_claim/runs/acac/ovcCR7/seed1
-resume: false
-overwrite: true
+resume: true
+overwrite: false

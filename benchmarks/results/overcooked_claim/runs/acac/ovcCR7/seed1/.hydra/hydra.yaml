@@ -125,13 +125,13 @@ hydra:
     - logger=disabled
     - logger.progress=lines
     - run_dir=benchmarks/results/overcooked_claim/runs/acac/ovcCR7/seed1
-    - overwrite=true
+    - resume=true
     - total_timesteps=10000000
     - train.precision=fp32
   job:
     name: train
     chdir: false
-    override_dirname: algo=acac,env=ovcCR7,experiment=paper,logger.progress=lines,logger=disabled,overwrite=true,run_dir=benchmarks/results/overcooked_claim/runs/acac/ovcCR7/seed1,seed=1,total_timesteps=10000000,train.precision=fp32
+    override_dirname: algo=acac,env=ovcCR7,experiment=paper,logger.progress=lines,logger=disabled,resume=true,run_dir=benchmarks/results/overcooked_claim/runs/acac/ovcCR7/seed1,seed=1,total_timesteps=10000000,train.precision=fp32
     id: ???
     num: ???
     config_name: config
@@ -145,18 +145,18 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /work/campaign
+    cwd: /work/main
     config_sources:
     - path: hydra.conf
       schema: pkg
       provider: hydra
-    - path: /work/campaign/conf
-      schema: file
+    - path: macmarl.conf
+      schema: pkg
       provider: main
     - path: ''
       schema: structured
       provider: schema
-    output_dir: /work/campaign/benchmarks/results/overcooked_claim/runs/acac/ovcCR7/seed1
+    output_dir: /work/main/benchmarks/results/overcooked_claim/runs/acac/ovcCR7/seed1
     choices:
       experiment: paper
       logger: disabled
