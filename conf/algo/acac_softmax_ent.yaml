@@ -4,7 +4,8 @@
 # the softmax, so a bonus on it (acac_advnorm_ent: 0/9) cannot stop the softmax from saturating on the
 # small boxes, and a saturated softmax gives the rare big-box deliveries in the eps data almost no
 # gradient (d log pi_eps(a) / d z_a ~ (1 - eps) p(a)). Raw PPO advantages (no standardisation).
-# The faithful `acac` stays the default. Not measured yet: `macmarl-reproduce escape_variant` runs its 20-seed screen (issue 26).
+# Measured (AMD EPYC, 20 seeds at 200K): bp10 12/20 against the default's 6/20 (Fisher p = 0.056), the same
+# 12/20 at 500K (docs/algorithms.md, "Escape rates"). The faithful `acac` stays the default.
 defaults:
   - acac
   - _self_

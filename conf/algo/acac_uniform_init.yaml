@@ -5,7 +5,8 @@
 # and 16 in the default, acac_softmax_ent and the fast-epsilon screen), which share only the initial
 # weights and the sampling stream. A gain of 0.01 on that layer (the on-policy practice of
 # Andrychowicz et al. 2021) makes every seed start uniform; the other layers are drawn unchanged.
-# The faithful `acac` stays the default.
+# Measured (AMD EPYC, 20 seeds at 200K): bp10 7/20 against the default's 6/20, so no effect
+# (docs/algorithms.md, "Escape rates"). The faithful `acac` stays the default.
 defaults:
   - acac
   - _self_

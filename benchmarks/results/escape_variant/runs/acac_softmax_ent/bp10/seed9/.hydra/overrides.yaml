@@ -1,0 +1,9 @@
+- env=bp10
+- algo=acac_softmax_ent
+- seed=9
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/escape_variant/runs/acac_softmax_ent/bp10/seed9
+- overwrite=true
+- total_timesteps=200000

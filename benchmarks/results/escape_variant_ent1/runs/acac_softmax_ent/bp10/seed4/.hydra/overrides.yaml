@@ -1,0 +1,10 @@
+- env=bp10
+- algo=acac_softmax_ent
+- seed=4
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/escape_variant_ent1/runs/acac_softmax_ent/bp10/seed4
+- overwrite=true
+- total_timesteps=200000
+- algo.ent_coef=1.0

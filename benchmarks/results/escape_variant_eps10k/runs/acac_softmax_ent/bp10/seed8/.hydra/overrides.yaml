@@ -1,0 +1,10 @@
+- env=bp10
+- algo=acac_softmax_ent
+- seed=8
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/escape_variant_eps10k/runs/acac_softmax_ent/bp10/seed8
+- overwrite=true
+- total_timesteps=200000
+- algo.eps_stable_at=10000
