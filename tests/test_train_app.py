@@ -151,3 +151,34 @@ def test_progress_bar_shows_one_rate_and_fills_to_a_run_past_its_total(monkeypat
     assert "1100/1100" in text and "return 1.50, 70 steps/s, eta 0m" in text
     assert text.count("steps/s") == 1 and "sps" not in text and "it/s" not in text
     progress.close()
+
+
+def test_the_sampling_seed_offset_changes_the_stream_and_keeps_the_initial_weights(tmp_path, monkeypatch):
+    """``train.sampling_seed_offset``: the training runner's generator is seeded with seed + offset
+    (0 = the seed itself, as before the option existed); the learner's initial weights do not move."""
+    import numpy as np
+    import torch
+
+    import macmarl.trainer
+    from macmarl.trainer import run_training
+    from train_config_helpers import TINY, compose_config
+
+    seen = []
+    real_runner = macmarl.trainer.Runner
+
+    def recording_runner(core, actor, rng, *args, **kwargs):
+        if len(seen) % 2 == 0:  # the training runner is built first, then the evaluator
+            weights = torch.cat([p.detach().flatten() for p in actor.parameters()]).clone()
+            seen.append((weights, rng.bit_generator.state))
+        else:
+            seen.append(None)
+        return real_runner(core, actor, rng, *args, **kwargs)
+
+    monkeypatch.setattr(macmarl.trainer, "Runner", recording_runner)
+    for k, offset in enumerate((0, 5)):
+        cfg = compose_config(TINY + ["seed=3", "train.max_iterations=1", f"train.sampling_seed_offset={offset}"])
+        run_training(cfg, tmp_path / f"run{k}")
+    (w0, s0), (w5, s5) = seen[0], seen[2]
+    assert torch.equal(w0, w5)
+    assert s0 == np.random.default_rng(3).bit_generator.state
+    assert s5 == np.random.default_rng(8).bit_generator.state != s0

@@ -118,6 +118,9 @@ class TrainConfig:
     max_iterations: int = 0  # 0 = no limit (stop on total_timesteps)
     precision: str = "fp32"  # fp32 | bf16: bf16 autocast of the critic passes (needs AVX512-BF16/AMX or a GPU)
     device: str = "cpu"  # cpu | cuda | auto: where the learner and its batch live (collection stays on the CPU)
+    # The training runner samples its actions from a NumPy generator seeded with seed + this offset (0: the
+    # seed itself). A diagnostic: another offset changes the sampling stream and keeps the initial weights.
+    sampling_seed_offset: int = 0
 
 
 PRECISIONS = ("fp32", "bf16")

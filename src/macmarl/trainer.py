@@ -287,7 +287,8 @@ def _train(cfg: DictConfig, run_dir: Path, data: dict[str, Any] | None, make_cor
     eval_core.reset(seed=seed + EVAL_SEED_OFFSET)
     learner = build_learner(ac, train_core.n_agents, train_core.obs_dim, train_core.n_actions,
                             int(cfg.env.max_len), gamma, precision=tc.precision, device=tc.device)
-    runner = Runner(train_core, learner.actor, np.random.default_rng(seed), gamma, _value(tc.collection))
+    runner = Runner(train_core, learner.actor, np.random.default_rng(seed + int(tc.sampling_seed_offset)), gamma,
+                    _value(tc.collection))
     evaluator = Runner(eval_core, learner.actor, np.random.default_rng(seed + EVAL_SEED_OFFSET), gamma,
                        "faithful", record=False)
     meta = _checkpoint_meta(cfg, train_core)
