@@ -1,0 +1,10 @@
+- env=bp10
+- algo=acac
+- seed=4
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/escape_rates_stream1000/runs/acac/bp10/seed4
+- overwrite=true
+- total_timesteps=200000
+- train.sampling_seed_offset=1000
