@@ -1,0 +1,10 @@
+- env=ovcAR7
+- algo=mac_iaicc
+- seed=2
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/overcooked_claim/runs/mac_iaicc/ovcAR7/seed2
+- overwrite=true
+- total_timesteps=10000000
+- train.precision=fp32
