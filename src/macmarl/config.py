@@ -225,7 +225,7 @@ def validate_config(cfg: Any) -> None:
     for key, allowed in (("precision", PRECISIONS), ("device", DEVICES)):
         if cfg.train[key] not in allowed:
             raise ConfigError(f"train.{key}={cfg.train[key]!r} must be one of {', '.join(allowed)}")
-    if not float(cfg.algo.get("actor_out_gain", 1.0)) > 0:
+    if not float(cfg.algo.actor_out_gain) > 0:
         raise ConfigError(f"algo.actor_out_gain={cfg.algo.actor_out_gain} must be positive (the Xavier gain of the "
                           "actor's output layer)")
     period, every = int(cfg.algo.c_target_update_freq), int(cfg.train.train_freq)

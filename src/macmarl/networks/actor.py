@@ -52,9 +52,7 @@ def mixed_probs(logits: torch.Tensor, eps: float, mask: torch.Tensor | None = No
     """
     if mask is None:
         return torch.softmax(logits, dim=-1).mul_(1.0 - eps).add_(eps / logits.shape[-1])
-    probs = mixed_log_probs(logits, eps, mask).exp()
-    none = ~mask.any(-1, keepdim=True)
-    return torch.where(none, 1.0 / logits.shape[-1], probs) if bool(none.any()) else probs
+    return torch.where(~mask.any(-1, keepdim=True), 1.0 / logits.shape[-1], mixed_log_probs(logits, eps, mask).exp())
 
 
 class StackedActor(nn.Module):

@@ -312,7 +312,6 @@ def run_sweep(layout: Layout, name: str, todo: list[Todo], jobs: int, cores_arg:
         free_cores.put(core)
 
     stopping = threading.Event()  # Ctrl-C or SIGTERM: the runs checkpoint and stop, and no new one starts
-    RUNNING.reset()
 
     def work(item: Todo) -> int:
         core = free_cores.get()

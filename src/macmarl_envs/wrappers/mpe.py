@@ -22,6 +22,8 @@ from typing import Any
 
 import numpy as np
 
+from macmarl_envs.adapter import ParallelEnvCore
+from macmarl_envs.registry import EnvEntry, register_env
 from macmarl_envs.wrappers.macro_action import MacroAction, MacroActionWrapper, OptionContext
 
 REACH = 0.1
@@ -73,18 +75,10 @@ def spread_macro_env(N: int = 3, max_cycles: int = 25, local_ratio: float = 0.5,
 
 def spread_macro_core(num_envs: int = 1, max_cycles: int = 25, autoreset: bool = True, **kwargs: Any):
     """``num_envs`` copies of :func:`spread_macro_env` as one batched core (what ``make_vec`` returns)."""
-    from macmarl_envs.adapter import ParallelEnvCore
-
     return ParallelEnvCore(partial(spread_macro_env, max_cycles=max_cycles, **kwargs), num_envs,
                            max_cycles=max_cycles, autoreset=autoreset)
 
 
-def _register() -> None:
-    from macmarl_envs.registry import EnvEntry, register_env
-
-    register_env(EnvEntry(name="mpe_spread3", vec_factory=spread_macro_core, parallel_factory=spread_macro_env,
-                          kwargs={"N": 3}, max_cycles=25, family="mpe",
-                          description="MPE2 simple_spread, 3 agents, landmark macro-actions (needs the [mpe] extra)"))
-
-
-_register()
+register_env(EnvEntry(name="mpe_spread3", vec_factory=spread_macro_core, parallel_factory=spread_macro_env,
+                      kwargs={"N": 3}, max_cycles=25, family="mpe",
+                      description="MPE2 simple_spread, 3 agents, landmark macro-actions (needs the [mpe] extra)"))
