@@ -61,6 +61,7 @@ train:
   max_iterations: 0
   precision: fp32
   device: cpu
+  sampling_seed_offset: 0
 logger:
   wandb_mode: disabled
   wandb_project: macmarl
@@ -70,5 +71,5 @@ experiment: paper
 seed: 2
 total_timesteps: 10000000
 run_dir: benchmarks/results/overcooked_claim/runs/acac/ovcAR7/seed2
-resume: false
-overwrite: true
+resume: true
+overwrite: false
