@@ -40,6 +40,7 @@ algo:
   time_emb_dim: 2
   use_actor_ln: false
   actor_out_gain: 1.0
+  novelty_coef: 0.0
   use_attention: false
   n_heads: 2
   attn_dropout: 0.1
@@ -71,5 +72,5 @@ experiment: paper
 seed: 2
 total_timesteps: 10000000
 run_dir: benchmarks/results/overcooked_claim/runs/mac_iaicc/ovcAR7/seed2
-resume: false
-overwrite: true
+resume: true
+overwrite: false

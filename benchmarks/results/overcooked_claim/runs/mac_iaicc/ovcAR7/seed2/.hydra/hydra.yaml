@@ -125,13 +125,13 @@ hydra:
     - logger=disabled
     - logger.progress=lines
     - run_dir=benchmarks/results/overcooked_claim/runs/mac_iaicc/ovcAR7/seed2
-    - overwrite=true
+    - resume=true
     - total_timesteps=10000000
     - train.precision=fp32
   job:
     name: train
     chdir: false
-    override_dirname: algo=mac_iaicc,env=ovcAR7,experiment=paper,logger.progress=lines,logger=disabled,overwrite=true,run_dir=benchmarks/results/overcooked_claim/runs/mac_iaicc/ovcAR7/seed2,seed=2,total_timesteps=10000000,train.precision=fp32
+    override_dirname: algo=mac_iaicc,env=ovcAR7,experiment=paper,logger.progress=lines,logger=disabled,resume=true,run_dir=benchmarks/results/overcooked_claim/runs/mac_iaicc/ovcAR7/seed2,seed=2,total_timesteps=10000000,train.precision=fp32
     id: ???
     num: ???
     config_name: config

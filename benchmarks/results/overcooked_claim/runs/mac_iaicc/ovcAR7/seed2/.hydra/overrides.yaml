@@ -5,6 +5,6 @@
 - logger=disabled
 - logger.progress=lines
 - run_dir=benchmarks/results/overcooked_claim/runs/mac_iaicc/ovcAR7/seed2
-- overwrite=true
+- resume=true
 - total_timesteps=10000000
 - train.precision=fp32
