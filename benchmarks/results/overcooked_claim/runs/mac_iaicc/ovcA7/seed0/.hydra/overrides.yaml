@@ -1,0 +1,10 @@
+- env=ovcA7
+- algo=mac_iaicc
+- seed=0
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/overcooked_claim/runs/mac_iaicc/ovcA7/seed0
+- overwrite=true
+- total_timesteps=10000000
+- train.precision=fp32
