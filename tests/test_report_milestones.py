@@ -37,6 +37,15 @@ def test_claim_holds_only_when_acacs_worst_seed_beats_each_baselines_best():
     assert "not above Mac-NIACC (165 vs 85" in ours_part and "; above Mac-IAICC" in ours_part
 
 
+def test_an_env_without_acac_gets_each_algorithm_beside_the_paper():
+    ours = {("ovcA7", "mac_niacc"): _curves(226), ("ovcA7", "mac_iaicc"): _curves(224),
+            ("ovcCR7", "acac"): _curves(180)}  # ACAC alone: no claim to state
+    paper = {("ovcA7", "mac_niacc"): _curves(225, 227)}
+    (line,) = claim_lines(ours, paper, [2e6, 10e6])
+    assert line == ("ovcA7 at 10M (no ACAC run here): Mac-NIACC ours 226.0 (n=1), paper 226.0 ± 1.0 [225, 227] "
+                    "(n=2); Mac-IAICC ours 224.0 (n=1), paper -")
+
+
 def test_table_and_figure(tmp_path):
     ours = {("ovcAR7", "acac"): _curves(180), ("ovcAR7", "mac_iaicc"): _curves(20, end=4e6)}
     rows = milestone_rows(ours, {("ovcAR7", "acac"): _curves(150, 170)}, [2e6, 10e6])

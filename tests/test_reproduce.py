@@ -142,11 +142,11 @@ def _cpu_units(monkeypatch, avx512_bf16: bool, amx: bool) -> None:
 def test_a_campaign_runs_block_by_block_with_its_own_overrides(monkeypatch, avx512_bf16, amx, precision):
     exp = EXPERIMENTS["overcooked_claim"]
     runs = exp.runs(exp.seeds, None, None)
-    # Item 1 (both 7x7 Rand maps, three algorithms, three seeds) before the Large block, the
-    # ovcA7 control last and on seed 0 only.
+    # Item 1 (both 7x7 Rand maps, three algorithms, three seeds), then the short ovcA7 control on
+    # seed 0 only, then the Large block.
     assert runs[:6] == [(env, algo, 0) for env in ("ovcCR7", "ovcAR7") for algo in ("acac", "mac_niacc", "mac_iaicc")]
-    assert runs[18:21] == [("ovcA11_N6", "acac", s) for s in (0, 1, 2)]
-    assert runs[21:] == [("ovcA7", "mac_niacc", 0), ("ovcA7", "mac_iaicc", 0)]
+    assert runs[18:20] == [("ovcA7", "mac_niacc", 0), ("ovcA7", "mac_iaicc", 0)]
+    assert runs[20:] == [("ovcA11_N6", "acac", s) for s in (0, 1, 2)]
     assert exp.runs((1,), {"ovcA7"}, None) == []
     # The 7x7 blocks run bf16 where the CPU has bf16 units, fp32 where it has none; Large stays fp32.
     _cpu_units(monkeypatch, avx512_bf16, amx)

@@ -94,6 +94,9 @@ class AlgoConfig:
     # Xavier gain of the actor's output layer: 1.0 as in the reference; a small one (0.01, beyond the paper)
     # starts every agent near the uniform policy instead of a seed-dependent bias (acac_uniform_init).
     actor_out_gain: float = 1.0
+    # Beyond the paper: coef / sqrt(visits) of the global state added to the training reward each micro-step
+    # (macmarl.exploration; acac_novelty). 0 = off, as in the reference.
+    novelty_coef: float = 0.0
     use_attention: bool = True
     n_heads: int = 2
     attn_dropout: float = 0.1
@@ -225,6 +228,8 @@ def validate_config(cfg: Any) -> None:
     for key, allowed in (("precision", PRECISIONS), ("device", DEVICES)):
         if cfg.train[key] not in allowed:
             raise ConfigError(f"train.{key}={cfg.train[key]!r} must be one of {', '.join(allowed)}")
+    if not float(cfg.algo.novelty_coef) >= 0:
+        raise ConfigError(f"algo.novelty_coef={cfg.algo.novelty_coef} must be >= 0 (0 turns the novelty bonus off)")
     if not float(cfg.algo.actor_out_gain) > 0:
         raise ConfigError(f"algo.actor_out_gain={cfg.algo.actor_out_gain} must be positive (the Xavier gain of the "
                           "actor's output layer)")

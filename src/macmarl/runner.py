@@ -27,6 +27,7 @@ import numpy as np
 import torch
 
 from macmarl.buffer import Episode, RolloutBuffer
+from macmarl.exploration import StateNoveltyBonus
 from macmarl.networks.actor import StackedActor
 from macmarl.networks.fused_actor import FusedActorStep
 from macmarl_envs.core import VecEnvCore
@@ -59,12 +60,15 @@ class Runner:
     """Drives ``core`` with ``actor``; draws action samples from ``rng`` (a NumPy Generator)."""
 
     def __init__(self, core: VecEnvCore, actor: StackedActor, rng: np.random.Generator, gamma: float,
-                 mode: str = "faithful", record: bool = True):
+                 mode: str = "faithful", record: bool = True, novelty: StateNoveltyBonus | None = None):
         if mode not in COLLECTION_MODES:
             raise ValueError(f"collection mode must be one of {COLLECTION_MODES}, got {mode!r}")
         if not core.autoreset:
             raise ValueError("the runner needs a core with autoreset=True")
+        if novelty is not None and not record:
+            raise ValueError("a novelty bonus shapes training rewards; an evaluation runner (record=False) takes none")
         self.core, self.rng, self.gamma, self.mode = core, rng, gamma, mode
+        self.novelty = novelty
         self.actor = actor
         B, N = core.num_envs, core.n_agents
         self.masked = has_action_masks(core)
@@ -121,7 +125,8 @@ class Runner:
         self._ret += res.reward
         self._t += 1
         if self.buffer is not None:
-            ended = self.buffer.add(actions, res.reward, res.final_obs, res.final_ready, res.terminated,
+            reward = res.reward if self.novelty is None else res.reward + self.novelty(self.core.state(), res.done)
+            ended = self.buffer.add(actions, reward, res.final_obs, res.final_ready, res.terminated,
                                     res.truncated, res.obs, res.ready, mask)
         else:
             ended = (res.terminated | res.truncated).nonzero()[0]
@@ -182,6 +187,7 @@ class Runner:
             "h": self._h.clone(), "ret": self._ret.copy(), "disc_ret": self._disc_ret.copy(),
             "rng": self.rng.bit_generator.state, "core": self.core.get_state(),
             "buffer": self.buffer.state_dict() if keep_buffer else None,
+            "novelty": None if self.novelty is None else self.novelty.state_dict(),
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -193,3 +199,8 @@ class Runner:
         self.core.set_state(state["core"])
         if self.buffer is not None and state["buffer"] is not None:
             self.buffer.load_state_dict(state["buffer"])
+        if (state.get("novelty") is None) != (self.novelty is None):
+            raise ValueError("checkpoint and run disagree on the novelty bonus (algo.novelty_coef): resume with the "
+                             "run's own configuration")
+        if self.novelty is not None:
+            self.novelty.load_state_dict(state["novelty"])

@@ -28,6 +28,7 @@ from macmarl.buffer import build_batch
 from macmarl.checkpoint import (CheckpointError, config_differences, load_file, read_checkpoint, save_checkpoint,
                                 saved_config)
 from macmarl.config import ExperimentConfig, plain_config, validate_config
+from macmarl.exploration import StateNoveltyBonus
 from macmarl.interrupt import StopOnSignal, TrainingInterrupted
 from macmarl.metrics import METRIC_COLUMNS, MetricsCSV, Progress, WandbLogger, read_history, read_metrics, write_status
 from macmarl.policy import actor_checkpoint
@@ -287,8 +288,9 @@ def _train(cfg: DictConfig, run_dir: Path, data: dict[str, Any] | None, make_cor
     eval_core.reset(seed=seed + EVAL_SEED_OFFSET)
     learner = build_learner(ac, train_core.n_agents, train_core.obs_dim, train_core.n_actions,
                             int(cfg.env.max_len), gamma, precision=tc.precision, device=tc.device)
+    novelty = StateNoveltyBonus(float(ac.novelty_coef)) if float(ac.novelty_coef) > 0 else None
     runner = Runner(train_core, learner.actor, np.random.default_rng(seed + int(tc.sampling_seed_offset)), gamma,
-                    _value(tc.collection))
+                    _value(tc.collection), novelty=novelty)
     evaluator = Runner(eval_core, learner.actor, np.random.default_rng(seed + EVAL_SEED_OFFSET), gamma,
                        "faithful", record=False)
     meta = _checkpoint_meta(cfg, train_core)

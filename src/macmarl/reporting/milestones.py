@@ -118,17 +118,24 @@ def claim_lines(ours: Mapping[tuple[str, str], Mapping[int, tuple[np.ndarray, np
 
     The claim at a milestone: ACAC's worst seed is above each baseline's best seed. It is stated
     at the last milestone that every one of our cells on that env reaches with at least one seed.
+    An env with baselines but no ACAC cell (a control such as ovcA7, where the paper's algorithms
+    all end alike) gets each algorithm's value beside the paper's instead, without a verdict.
     """
     lines = []
     for env in sorted({env for env, _ in ours}, key=natural_key):
         algos = [a for a in (CLAIM_ALGO, *BASELINES) if (env, a) in ours]
-        if CLAIM_ALGO not in algos or len(algos) < 2:
+        if not algos or (CLAIM_ALGO in algos and len(algos) < 2):
             continue
         reached = [m for m in milestones if all(at_milestone(ours[(env, a)], m).n for a in algos)]
         if not reached:
             lines.append(f"{env}: no milestone is reached yet by every algorithm's runs.")
             continue
         step = reached[-1]
+        if CLAIM_ALGO not in algos:
+            parts = [f"{LABELS[a]} ours {at_milestone(ours[(env, a)], step).text()}, paper "
+                     f"{at_milestone((paper or {}).get(paper_key(env, a), {}), step).text()}" for a in algos]
+            lines.append(f"{env} at {step / 1e6:g}M (no ACAC run here): " + "; ".join(parts))
+            continue
         parts = []
         for source, curves in (("paper", {a: (paper or {}).get(paper_key(env, a), {}) for a in algos}),
                                ("ours", {a: ours[(env, a)] for a in algos})):

@@ -119,25 +119,28 @@ EXPERIMENTS = {
         ),
         Experiment(
             "escape_variant",
-            "Issue 26 item 3, beyond the paper: acac_softmax_ent (entropy bonus on the actor's own softmax) and "
-            "acac_uniform_init (actors start uniform) on BoxPushing, 20 seeds at 200K steps (screen: --envs bp10)",
-            ((BP, ("acac_softmax_ent", "acac_uniform_init")),),
+            "Issue 26 item 3, beyond the paper: acac_softmax_ent (entropy bonus on the actor's own softmax), "
+            "acac_uniform_init (actors start uniform), acac_novelty (count bonus over the global state) and "
+            "acac_eps_floor (epsilon held at 0.6) on BoxPushing, 20 seeds at 200K steps (screen: --envs bp10)",
+            ((BP, ("acac_softmax_ent", "acac_uniform_init", "acac_novelty", "acac_eps_floor")),),
             seeds=tuple(range(20)),
             overrides=("total_timesteps=200000",),
         ),
         Experiment(
             "overcooked_claim",
             "Issue 22: the paper's Overcooked claim at 10M steps: ACAC vs Mac-NIACC vs Mac-IAICC on ovcCR7/ovcAR7, "
-            "ACAC on ovcA11_N6 (unchopped), the ovcA7 control",
+            "the ovcA7 control, ACAC on ovcA11_N6 (unchopped)",
+            # The ovcA7 control (~30 min of compute) runs before the Large seeds (~2.5 h each on one core,
+            # so they span sessions on resume points anyway): the short block is then finished first.
             ((("ovcCR7", "ovcAR7"), PADDED),
-             (("ovcA11_N6",), ("acac",)),
-             (("ovcA7",), ("mac_niacc", "mac_iaicc"))),
+             (("ovcA7",), ("mac_niacc", "mac_iaicc")),
+             (("ovcA11_N6",), ("acac",))),
             seeds=(0, 1, 2),
             overrides=("total_timesteps=10000000",),
             # The 7x7 blocks run bf16 where the CPU has bf16 units (the benchmark's recommendation), fp32
             # elsewhere; the Large block stays fp32, the precision its committed seed-0 resume point has.
-            block_overrides=((cpu_precision_override,), (), (cpu_precision_override,)),
-            block_seeds=(None, None, (0,)),
+            block_overrides=((cpu_precision_override,), (cpu_precision_override,), ()),
+            block_seeds=(None, (0,), None),
             order="block",
         ),
         Experiment(
