@@ -4,6 +4,7 @@ env:
   gamma: 0.995
   kwargs:
     unchopped_start: true
+  entry_point: null
 algo:
   name: acac
   critic: agent_centric
@@ -22,6 +23,7 @@ algo:
   c_lr: 0.0003
   grad_clip_norm: 0.0
   ent_coef: 0.0
+  entropy_of: mixture
   c_target_update_freq: 32
   eps_start: 1.0
   eps_end: 0.05
@@ -38,6 +40,8 @@ algo:
   time_emb_actor: true
   time_emb_dim: 2
   use_actor_ln: true
+  actor_out_gain: 1.0
+  novelty_coef: 0.0
   use_attention: true
   n_heads: 2
   attn_dropout: 0.1
@@ -57,6 +61,9 @@ train:
   torch_threads: 1
   deterministic: false
   max_iterations: 0
+  precision: fp32
+  device: cpu
+  sampling_seed_offset: 0
 logger:
   wandb_mode: disabled
   wandb_project: macmarl
@@ -64,7 +71,7 @@ logger:
   progress: lines
 experiment: paper
 seed: 0
-total_timesteps: 200000000
-run_dir: benchmarks/results/overcooked_large_unchopped/runs/acac/ovcA11_N6/seed0
-resume: false
-overwrite: true
+total_timesteps: 10000000
+run_dir: benchmarks/results/overcooked_claim/runs/acac/ovcA11_N6/seed0
+resume: true
+overwrite: false
