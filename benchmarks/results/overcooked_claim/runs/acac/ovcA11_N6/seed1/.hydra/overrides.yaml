@@ -1,0 +1,9 @@
+- env=ovcA11_N6
+- algo=acac
+- seed=1
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/overcooked_claim/runs/acac/ovcA11_N6/seed1
+- overwrite=true
+- total_timesteps=10000000
