@@ -58,7 +58,7 @@ def composed():
 
 
 def test_every_pair_is_composed():
-    assert len(ALGOS) == 17 and len(ENVS) == 25  # the paper's 24 envs and MPE2 spread (mpe_spread3)
+    assert len(ALGOS) == 18 and len(ENVS) == 25  # the paper's 24 envs and MPE2 spread (mpe_spread3)
     assert "acac_eps0.005" in ALGOS and "ovcA11_N6" in ENVS and "mpe_spread3" in ENVS
 
 

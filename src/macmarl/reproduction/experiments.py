@@ -120,11 +120,20 @@ EXPERIMENTS = {
         Experiment(
             "escape_variant",
             "Issue 26 item 3, beyond the paper: acac_softmax_ent (entropy bonus on the actor's own softmax), "
-            "acac_uniform_init (actors start uniform), acac_novelty (count bonus over the global state) and "
-            "acac_eps_floor (epsilon held at 0.6) on BoxPushing, 20 seeds at 200K steps (screen: --envs bp10)",
-            ((BP, ("acac_softmax_ent", "acac_uniform_init", "acac_novelty", "acac_eps_floor")),),
+            "acac_uniform_init (actors start uniform), acac_novelty (count bonus over the global state), "
+            "acac_eps_floor (epsilon held at 0.6) and acac_floor_ent (both the floor and the softmax entropy) on "
+            "BoxPushing, 20 seeds at 200K steps (screen: --envs bp10)",
+            ((BP, ("acac_softmax_ent", "acac_uniform_init", "acac_novelty", "acac_eps_floor", "acac_floor_ent")),),
             seeds=tuple(range(20)),
             overrides=("total_timesteps=200000",),
+        ),
+        Experiment(
+            "escape_variant_ovcA7",
+            "Issue 26 item 3: the BoxPushing escape variant acac_floor_ent on ovcA7, seed 0, to 7M steps (its "
+            "first evaluation above 200 should fall inside the paper's 4.3-6.3M)",
+            ((("ovcA7",), ("acac_floor_ent",)),),
+            seeds=(0,),
+            overrides=("total_timesteps=7000000",),
         ),
         Experiment(
             "overcooked_claim",

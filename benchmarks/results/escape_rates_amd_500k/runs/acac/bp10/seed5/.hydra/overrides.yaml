@@ -1,0 +1,9 @@
+- env=bp10
+- algo=acac
+- seed=5
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/escape_rates_amd_500k/runs/acac/bp10/seed5
+- resume=true
+- total_timesteps=500000

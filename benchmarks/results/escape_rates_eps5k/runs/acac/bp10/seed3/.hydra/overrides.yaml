@@ -1,0 +1,10 @@
+- env=bp10
+- algo=acac
+- seed=3
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/escape_rates_eps5k/runs/acac/bp10/seed3
+- overwrite=true
+- total_timesteps=200000
+- algo.eps_stable_at=5000

@@ -1,0 +1,11 @@
+- env=bp10
+- algo=acac
+- seed=5
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/escape_rates_floor06/runs/acac/bp10/seed5
+- overwrite=true
+- total_timesteps=200000
+- algo.eps_end=0.6
+- algo.eps_stable_at=2500

@@ -1,0 +1,11 @@
+- env=bp10
+- algo=acac
+- seed=17
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/escape_rates_floor06_500k/runs/acac/bp10/seed17
+- resume=true
+- total_timesteps=500000
+- algo.eps_end=0.6
+- algo.eps_stable_at=2500

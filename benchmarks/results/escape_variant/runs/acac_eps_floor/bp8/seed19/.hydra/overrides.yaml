@@ -1,0 +1,9 @@
+- env=bp8
+- algo=acac_eps_floor
+- seed=19
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/escape_variant/runs/acac_eps_floor/bp8/seed19
+- overwrite=true
+- total_timesteps=200000

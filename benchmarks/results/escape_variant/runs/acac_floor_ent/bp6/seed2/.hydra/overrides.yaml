@@ -1,0 +1,9 @@
+- env=bp6
+- algo=acac_floor_ent
+- seed=2
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/escape_variant/runs/acac_floor_ent/bp6/seed2
+- overwrite=true
+- total_timesteps=200000

@@ -1,0 +1,9 @@
+- env=bp8
+- algo=acac_floor_ent
+- seed=14
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/escape_variant/runs/acac_floor_ent/bp8/seed14
+- overwrite=true
+- total_timesteps=200000

@@ -1,0 +1,9 @@
+- env=bp10
+- algo=acac_novelty
+- seed=2
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/escape_variant/runs/acac_novelty/bp10/seed2
+- overwrite=true
+- total_timesteps=200000

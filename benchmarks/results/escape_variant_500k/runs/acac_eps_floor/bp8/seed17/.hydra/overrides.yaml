@@ -1,0 +1,9 @@
+- env=bp8
+- algo=acac_eps_floor
+- seed=17
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/escape_variant_500k/runs/acac_eps_floor/bp8/seed17
+- resume=true
+- total_timesteps=500000

@@ -1,0 +1,9 @@
+- env=bp8
+- algo=acac_floor_ent
+- seed=1
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/escape_variant_500k/runs/acac_floor_ent/bp8/seed1
+- resume=true
+- total_timesteps=500000

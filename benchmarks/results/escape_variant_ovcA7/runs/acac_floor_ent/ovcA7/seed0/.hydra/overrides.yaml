@@ -1,0 +1,9 @@
+- env=ovcA7
+- algo=acac_floor_ent
+- seed=0
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/escape_variant_ovcA7/runs/acac_floor_ent/ovcA7/seed0
+- overwrite=true
+- total_timesteps=7000000

@@ -1,0 +1,11 @@
+- env=bp10
+- algo=acac_eps_floor
+- seed=6
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/escape_variant_softent/runs/acac_eps_floor/bp10/seed6
+- overwrite=true
+- total_timesteps=200000
+- algo.entropy_of=softmax
+- algo.ent_coef=0.3

@@ -1,0 +1,11 @@
+- env=bp10
+- algo=acac_eps_floor
+- seed=9
+- experiment=paper
+- logger=disabled
+- logger.progress=lines
+- run_dir=benchmarks/results/escape_variant_softent_500k/runs/acac_eps_floor/bp10/seed9
+- resume=true
+- total_timesteps=500000
+- algo.entropy_of=softmax
+- algo.ent_coef=0.3
