@@ -17,6 +17,9 @@ Collection modes (``collect``):
   episodes completed during the collection are returned and counted. Episodes that span
   an update were partly collected by the previous policy (PPO's ratio then starts from the
   current policy, as the reference computes "old" log-probabilities after collection).
+
+A training runner may carry a :class:`~macmarl.exploration.StateNoveltyBonus` (``algo.novelty_coef``,
+beyond the paper): it adds to the rewards the buffer records, never to the returns the runner reports.
 """
 
 from __future__ import annotations
