@@ -73,5 +73,5 @@ experiment: paper
 seed: 1
 total_timesteps: 10000000
 run_dir: benchmarks/results/overcooked_claim/runs/acac/ovcA11_N6/seed1
-resume: false
-overwrite: true
+resume: true
+overwrite: false

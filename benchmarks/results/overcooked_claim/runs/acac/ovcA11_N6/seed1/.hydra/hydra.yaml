@@ -125,12 +125,12 @@ hydra:
     - logger=disabled
     - logger.progress=lines
     - run_dir=benchmarks/results/overcooked_claim/runs/acac/ovcA11_N6/seed1
-    - overwrite=true
+    - resume=true
     - total_timesteps=10000000
   job:
     name: train
     chdir: false
-    override_dirname: algo=acac,env=ovcA11_N6,experiment=paper,logger.progress=lines,logger=disabled,overwrite=true,run_dir=benchmarks/results/overcooked_claim/runs/acac/ovcA11_N6/seed1,seed=1,total_timesteps=10000000
+    override_dirname: algo=acac,env=ovcA11_N6,experiment=paper,logger.progress=lines,logger=disabled,resume=true,run_dir=benchmarks/results/overcooked_claim/runs/acac/ovcA11_N6/seed1,seed=1,total_timesteps=10000000
     id: ???
     num: ???
     config_name: config

@@ -5,5 +5,5 @@
 - logger=disabled
 - logger.progress=lines
 - run_dir=benchmarks/results/overcooked_claim/runs/acac/ovcA11_N6/seed1
-- overwrite=true
+- resume=true
 - total_timesteps=10000000
