@@ -194,6 +194,9 @@ class Runner:
         }
 
     def load_state_dict(self, state: dict) -> None:
+        if (state.get("novelty") is None) != (self.novelty is None):  # refused before anything is loaded
+            raise ValueError("checkpoint and run disagree on the novelty bonus (algo.novelty_coef): resume with the "
+                             "run's own configuration")
         self._started, self._obs, self._ready = state["started"], state["obs"], state["ready"]
         self._mask, self._t = state["mask"], state["t"]
         self._set_h(state["h"].clone())
@@ -202,8 +205,5 @@ class Runner:
         self.core.set_state(state["core"])
         if self.buffer is not None and state["buffer"] is not None:
             self.buffer.load_state_dict(state["buffer"])
-        if (state.get("novelty") is None) != (self.novelty is None):
-            raise ValueError("checkpoint and run disagree on the novelty bonus (algo.novelty_coef): resume with the "
-                             "run's own configuration")
         if self.novelty is not None:
             self.novelty.load_state_dict(state["novelty"])
